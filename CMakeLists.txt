@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(handtrack VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+	set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(HANDTRACK_WERROR "Treat warnings as errors" OFF)
+option(HANDTRACK_TESTS "Build the tests" ON)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs videoio objdetect video)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_compile_options(-Wall -Wextra)
+if(HANDTRACK_WERROR)
+	add_compile_options(-Werror)
+endif()
+
+file(GLOB HANDTRACK_SOURCES CONFIGURE_DEPENDS src/*.cpp platform/*.cpp)
+add_library(handtrack STATIC ${HANDTRACK_SOURCES})
+target_include_directories(handtrack PUBLIC include PRIVATE src platform)
+target_link_libraries(handtrack PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json
+	Threads::Threads)
+target_compile_definitions(handtrack PUBLIC HANDTRACK_VERSION="${PROJECT_VERSION}")
+
+add_executable(handtrack-tool tools/handtrack.cpp)
+set_target_properties(handtrack-tool PROPERTIES OUTPUT_NAME handtrack)
+target_include_directories(handtrack-tool PRIVATE platform)
+target_link_libraries(handtrack-tool PRIVATE handtrack CLI11::CLI11)
+
+if(HANDTRACK_TESTS)
+	enable_testing()
+	find_package(GTest REQUIRED)
+	file(GLOB HANDTRACK_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cpp)
+	add_executable(handtrack_tests ${HANDTRACK_TEST_SOURCES})
+	target_include_directories(handtrack_tests PRIVATE src tests)
+	target_link_libraries(handtrack_tests PRIVATE handtrack GTest::gtest GTest::gtest_main)
+	target_compile_definitions(handtrack_tests PRIVATE
+		HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+		HANDTRACK_TOOL="$<TARGET_FILE:handtrack-tool>")
+	include(GoogleTest)
+	gtest_discover_tests(handtrack_tests DISCOVERY_TIMEOUT 60)
+endif()

@@ -1,0 +1,99 @@
+// Every parameter of the pipeline, in one place. Two presets fill it:
+// thesis()  - ALGORITHM.md section 1 exactly, every value the thesis' own;
+// defaults() - the same stages, tuned on real footage (docs/ARCHITECTURE.md
+//              gives the measurement behind each departure).
+#pragma once
+
+#include <string>
+#include <string_view>
+
+namespace handtrack {
+
+struct FaceConfig {
+	std::string cascade_path =
+	    "/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml";
+	double scale_factor = 1.1; // cv::CascadeClassifier::detectMultiScale
+	int min_neighbors = 3;
+	double min_size_fraction = 0.1; // smallest face, as a fraction of the frame height
+	int detect_interval = 1;        // run the cascade every N frames (1 = every frame)
+	bool top_half_only = false;     // search only the image's top half
+	int detect_width = 0;           // downscale to this width before detecting; 0 = as is
+	// Frames a face is kept after the cascade last found it (0 = forget at once).
+	int hold_frames = 0;
+	// Between detections, follow the face by template matching (default preset).
+	bool follow_between_detections = false;
+};
+
+struct SkinConfig {
+	int hue_bins = 30; // over OpenCV's hue range 0..180
+	int sat_bins = 32; // over 0..256
+	// Disc around the nose (the centre of the face box), radius = fraction x face width.
+	double sample_radius_fraction = 0.2;
+	int threshold = 200; // on the 0..255 back-projection
+	// --- departures (off in the thesis preset) ---
+	double histogram_blur_sigma = 0.0; // Gaussian smoothing of the histogram, in bins
+	// Divide the face histogram by the whole frame's colour histogram (a Bayes
+	// ratio), so that colours common in the background lose probability.
+	bool background_ratio = false;
+	double ratio_prior = 0.0;      // weight of the frame histogram in the ratio
+	int min_value = 0;             // ignore pixels darker than this (V channel)
+	int min_saturation = 0;        // ignore greyish pixels (S channel)
+	double model_update_rate = 1.0; // 1 = replace the model on each face; <1 = blend
+};
+
+struct BackgroundConfig {
+	bool enabled = true;
+	int history = 500;          // MOG2 defaults (Zivkovic 2004, OpenCV 4.6)
+	double var_threshold = 16.0;
+	bool detect_shadows = true; // shadows are marked 127 and do not count as foreground
+	int update_every = 2;       // the model learns on every N-th frame
+	double learning_rate = -1.0; // -1 = OpenCV's automatic rate
+	// Default preset: a pixel also counts as foreground where it is skin and
+	// the thesis' repair would otherwise be needed to find it; see Tracking.
+};
+
+struct ClusterConfig {
+	int noise_min_area = 10;            // components below this many pixels are noise
+	double min_area_face_fraction = 0.25; // drop components smaller than this x face area
+	// With no face known, the size filter uses this fraction of the frame area instead.
+	double min_area_frame_fraction = 0.002;
+	int open_radius = 0;  // morphological opening before labelling (0 = none)
+	int close_radius = 0; // morphological closing before labelling (0 = none)
+};
+
+struct TrackingConfig {
+	double ellipse_scale = 1.0; // ellipse axes = scale x sqrt(eigenvalue)
+	bool predict = true;        // C(t) = 2 C(t-1) - C(t-2)
+	double velocity_damping = 1.0; // 1 = the thesis' constant velocity
+	bool stationary_repair = true;
+	double repair_fraction = 0.5; // repair when inside pixels < fraction x pi alpha beta
+	int lost_after_frames = 1;    // frames with no cluster before a hand is lost
+	// Reject a cluster for a hand if it lies further than this many hand
+	// major axes from the prediction (0 = no gate, as in the thesis).
+	double gate_axes = 0.0;
+	// Where a cluster is elongated (a forearm), keep the part at its far end
+	// from the body (future work 7.3.1).
+	bool hand_end_of_arm = false;
+	double arm_elongation = 2.5; // alpha / beta above which a cluster is an arm
+};
+
+enum class Preset { Thesis, Default };
+
+struct Config {
+	Preset preset = Preset::Thesis;
+	int processing_width = 0; // resize frames to this width before tracking; 0 = as is
+	FaceConfig face;
+	SkinConfig skin;
+	BackgroundConfig background;
+	ClusterConfig clusters;
+	TrackingConfig tracking;
+
+	static Config thesis();
+	static Config defaults();
+	// "thesis" or "default"; false (and *error set) for anything else.
+	static bool from_preset_name(std::string_view name, Config &out, std::string *error);
+};
+
+const char *preset_name(Preset p);
+
+} // namespace handtrack

@@ -1,0 +1,62 @@
+// Stage 7: the two hand hypotheses over time: initialisation, constant-
+// velocity prediction, update from the association, loss.
+// Input: clusters and their association. Output: the per-hand estimates.
+// State: each hand's ellipse, its last two centres, its last cluster's hull.
+#pragma once
+
+#include "handtrack/association.hpp"
+#include "handtrack/config.hpp"
+
+#include <array>
+#include <optional>
+#include <vector>
+
+namespace handtrack {
+
+class HandTracker {
+public:
+	explicit HandTracker(const TrackingConfig &config);
+
+	// The ellipses to associate against this frame (prediction applied).
+	std::array<std::optional<Ellipse>, 2> predict() const;
+	// True when the hand's predicted ellipse holds fewer foreground-skin
+	// pixels than repair_fraction x its area.
+	bool needs_repair(Side s, const Association &a) const;
+	// The convex hull of the hand's cluster in the previous frame (empty if none).
+	const std::vector<cv::Point> &previous_hull(Side s) const { return hands_[index(s)].hull; }
+
+	// Applies the association; hands left without a cluster may be
+	// re-initialised from clusters that support no hypothesis.
+	void update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
+		    const Association &a, const cv::Size &frame, FrameResult &out);
+	void reset();
+
+	// The thesis' initial rule: the cluster nearest the image's bottom-left
+	// corner is RIGHT, the one nearest the bottom-right is LEFT. Returns the
+	// chosen cluster index per hand (-1 = none) among the candidates.
+	static std::array<int, 2> initial_assignment(const std::vector<Cluster> &clusters,
+						     const std::vector<int> &candidates,
+						     const std::array<bool, 2> &wanted,
+						     const cv::Size &frame);
+
+private:
+	struct Hand {
+		bool active = false;
+		Ellipse ellipse;
+		cv::Point2d prev[2]; // centres at t-1 and t-2
+		int history = 0;     // centres known (0, 1, 2+)
+		int missed = 0;
+		std::vector<cv::Point> hull;
+		bool ever = false;
+	};
+	void start(Hand &h, const Cluster &c, const cv::Mat &labels);
+	void take(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels);
+	static void cluster_hull(const Cluster &c, const cv::Mat &labels, std::vector<cv::Point> &hull,
+				 std::vector<cv::Point> &scratch);
+
+	TrackingConfig config_;
+	std::array<Hand, 2> hands_;
+	std::vector<cv::Point> scratch_;
+};
+
+} // namespace handtrack

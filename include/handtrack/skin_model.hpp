@@ -1,0 +1,49 @@
+// Stage 2: dynamic skin model. Input: HSV frame and a face box.
+// Output: a 0..255 skin probability map and the thresholded skin mask.
+// State: the hue x saturation histogram learnt from the face.
+#pragma once
+
+#include "handtrack/config.hpp"
+
+#include <opencv2/core.hpp>
+
+namespace handtrack {
+
+class SkinModel {
+public:
+	explicit SkinModel(const SkinConfig &config);
+
+	// Samples the disc around the nose (centre of the face box, radius
+	// sample_radius_fraction x width) and rebuilds the histogram.
+	// Returns false if the disc holds no usable pixel.
+	bool learn(const cv::Mat &hsv, const cv::Rect &face);
+	// Default preset: the colour histogram of the whole frame, the
+	// denominator of the Bayes ratio (background_ratio).
+	void observe_frame(const cv::Mat &hsv);
+	bool ready() const { return ready_; }
+	void reset() { ready_ = false; }
+
+	// prob: CV_8U back-projection; mask: 255 where prob > threshold (the
+	// semantics of cv::threshold, as a plain OpenCV build would have them).
+	void segment(const cv::Mat &hsv, cv::Mat &prob, cv::Mat &mask) const;
+
+	// The normalised histogram (CV_32F, hue_bins x sat_bins, max 255).
+	const cv::Mat &histogram() const { return hist_; }
+	// The sampling disc the last learn() used (for tests and the overlay).
+	static void sample_disc(const cv::Rect &face, double radius_fraction, cv::Point &centre,
+				int &radius);
+
+private:
+	void accumulate(const cv::Mat &hsv, const cv::Mat &mask, cv::Mat &hist) const;
+
+	SkinConfig config_;
+	cv::Mat hist_;       // P(colour | skin) x 255 / max, as used for back-projection
+	cv::Mat face_hist_;  // normalised to sum 1
+	cv::Mat frame_hist_; // normalised to sum 1
+	cv::Mat lut_;        // hue_bins x sat_bins, CV_8U: the final probability per bin
+	bool have_frame_ = false;
+	void rebuild();
+	bool ready_ = false;
+};
+
+} // namespace handtrack

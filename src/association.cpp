@@ -1,0 +1,84 @@
+#include "handtrack/association.hpp"
+
+#include <limits>
+
+namespace handtrack {
+
+void associate(const cv::Mat &labels, const std::vector<Cluster> &clusters,
+	       const std::array<std::optional<Ellipse>, 2> &hypotheses, Association &out)
+{
+	const size_t k = clusters.size();
+	out.cluster = {-1, -1};
+	out.assigned = {};
+	out.inside = {0, 0};
+	out.supported.assign(k, 0);
+	for (auto &s : out.shared)
+		s.assign(k, 0);
+	if (!hypotheses[0] && !hypotheses[1])
+		return;
+
+	std::optional<EllipseDistance> dist[2];
+	for (int h = 0; h < 2; ++h)
+		if (hypotheses[h])
+			dist[h].emplace(*hypotheses[h]);
+
+	// Per hypothesis and cluster: pixels inside its ellipse (rule 1), and
+	// pixels outside every ellipse for which it is the nearest (rule 2, which
+	// applies only if the cluster turns out to be supported).
+	std::array<std::vector<PixelMoments>, 2> in, nearest;
+	for (int h = 0; h < 2; ++h) {
+		in[h].assign(k, {});
+		nearest[h].assign(k, {});
+	}
+	for (size_t ci = 0; ci < k; ++ci) {
+		const Cluster &c = clusters[ci];
+		for (int y = c.box.y; y < c.box.y + c.box.height; ++y) {
+			const int *l = labels.ptr<int>(y);
+			for (int x = c.box.x; x < c.box.x + c.box.width; ++x) {
+				if (l[x] != c.label)
+					continue;
+				double d2[2] = {std::numeric_limits<double>::infinity(),
+						std::numeric_limits<double>::infinity()};
+				bool any_inside = false;
+				for (int h = 0; h < 2; ++h) {
+					if (!dist[h])
+						continue;
+					d2[h] = dist[h]->squared(x, y);
+					if (d2[h] < 1.0) {
+						in[h][ci].add(x, y);
+						any_inside = true;
+					}
+				}
+				if (!any_inside)
+					nearest[d2[1] < d2[0] ? 1 : 0][ci].add(x, y);
+			}
+		}
+	}
+
+	for (size_t ci = 0; ci < k; ++ci)
+		out.supported[ci] = in[0][ci].n > 0 || in[1][ci].n > 0;
+	for (int h = 0; h < 2; ++h) {
+		if (!dist[h])
+			continue;
+		int best = -1, best_n = 0;
+		for (size_t ci = 0; ci < k; ++ci) {
+			out.inside[h] += int(in[h][ci].n);
+			if (!out.supported[ci])
+				continue;
+			const int n = int(in[h][ci].n + nearest[h][ci].n);
+			out.shared[h][ci] = n;
+			// Rule 3: the cluster sharing the most pixels; ties go to the first.
+			if (n > best_n) {
+				best_n = n;
+				best = int(ci);
+			}
+		}
+		out.cluster[h] = best;
+		if (best >= 0) {
+			out.assigned[h] = in[h][best];
+			out.assigned[h].add(nearest[h][best]);
+		}
+	}
+}
+
+} // namespace handtrack

@@ -1,0 +1,183 @@
+#include "handtrack/hand_tracker.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace handtrack {
+
+HandTracker::HandTracker(const TrackingConfig &config) : config_(config) {}
+
+void HandTracker::reset() { hands_ = {}; }
+
+std::array<std::optional<Ellipse>, 2> HandTracker::predict() const
+{
+	std::array<std::optional<Ellipse>, 2> out;
+	for (int i = 0; i < 2; ++i) {
+		const Hand &h = hands_[i];
+		if (!h.active)
+			continue;
+		Ellipse e = h.ellipse;
+		if (config_.predict && h.history >= 2) {
+			// C(t) = C(t-1) + k (C(t-1) - C(t-2)); k = 1 is the thesis' 2C(t-1) - C(t-2).
+			e.cx = h.prev[0].x + config_.velocity_damping * (h.prev[0].x - h.prev[1].x);
+			e.cy = h.prev[0].y + config_.velocity_damping * (h.prev[0].y - h.prev[1].y);
+		}
+		out[i] = e;
+	}
+	return out;
+}
+
+bool HandTracker::needs_repair(Side s, const Association &a) const
+{
+	const Hand &h = hands_[index(s)];
+	if (!config_.stationary_repair || !h.active || h.hull.empty())
+		return false;
+	const double area = M_PI * h.ellipse.alpha * h.ellipse.beta;
+	return a.inside[index(s)] < config_.repair_fraction * area;
+}
+
+void HandTracker::cluster_hull(const Cluster &c, const cv::Mat &labels,
+			       std::vector<cv::Point> &hull, std::vector<cv::Point> &scratch)
+{
+	// The hull of a set equals the hull of its row extremes.
+	scratch.clear();
+	for (int y = c.box.y; y < c.box.y + c.box.height; ++y) {
+		const int *l = labels.ptr<int>(y);
+		int first = -1, last = -1;
+		for (int x = c.box.x; x < c.box.x + c.box.width; ++x) {
+			if (l[x] == c.label) {
+				if (first < 0)
+					first = x;
+				last = x;
+			}
+		}
+		if (first >= 0) {
+			scratch.emplace_back(first, y);
+			if (last != first)
+				scratch.emplace_back(last, y);
+		}
+	}
+	hull.clear();
+	if (!scratch.empty())
+		cv::convexHull(scratch, hull);
+}
+
+void HandTracker::start(Hand &h, const Cluster &c, const cv::Mat &labels)
+{
+	h.active = true;
+	h.ever = true;
+	h.ellipse = c.ellipse;
+	h.prev[0] = {c.ellipse.cx, c.ellipse.cy};
+	h.prev[1] = h.prev[0];
+	h.history = 1;
+	h.missed = 0;
+	cluster_hull(c, labels, h.hull, scratch_);
+}
+
+void HandTracker::take(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels)
+{
+	h.ellipse = e;
+	h.prev[1] = h.prev[0];
+	h.prev[0] = {e.cx, e.cy};
+	++h.history;
+	h.missed = 0;
+	cluster_hull(c, labels, h.hull, scratch_);
+}
+
+std::array<int, 2> HandTracker::initial_assignment(const std::vector<Cluster> &clusters,
+						   const std::vector<int> &candidates,
+						   const std::array<bool, 2> &wanted,
+						   const cv::Size &frame)
+{
+	std::array<int, 2> pick{-1, -1};
+	const cv::Point2d corner[2] = {{0.0, double(frame.height)},
+				       {double(frame.width), double(frame.height)}};
+	auto dist = [&](int ci, int h) {
+		const Ellipse &e = clusters[ci].ellipse;
+		return std::hypot(e.cx - corner[h].x, e.cy - corner[h].y);
+	};
+	// Nearest candidate to each wanted corner; if both want the same one, it
+	// goes to the nearer corner and the other hand takes its next best.
+	for (int h = 0; h < 2; ++h) {
+		if (!wanted[h])
+			continue;
+		double best = std::numeric_limits<double>::infinity();
+		for (int ci : candidates)
+			if (dist(ci, h) < best) {
+				best = dist(ci, h);
+				pick[h] = ci;
+			}
+	}
+	if (wanted[0] && wanted[1] && pick[0] >= 0 && pick[0] == pick[1]) {
+		const int shared = pick[0];
+		const int loser = dist(shared, 0) <= dist(shared, 1) ? 1 : 0;
+		pick[loser] = -1;
+		double best = std::numeric_limits<double>::infinity();
+		for (int ci : candidates)
+			if (ci != shared && dist(ci, loser) < best) {
+				best = dist(ci, loser);
+				pick[loser] = ci;
+			}
+	}
+	return pick;
+}
+
+void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
+			 const Association &a, const cv::Size &frame, FrameResult &out)
+{
+	std::vector<char> taken(clusters.size(), 0);
+	for (int i = 0; i < 2; ++i) {
+		Hand &h = hands_[i];
+		if (!h.active)
+			continue;
+		const int ci = a.cluster[i];
+		Ellipse e;
+		if (ci >= 0 && ellipse_from_moments(a.assigned[i], config_.ellipse_scale, e)) {
+			take(h, e, clusters[ci], labels);
+			taken[ci] = 1;
+		} else if (++h.missed >= config_.lost_after_frames) {
+			h.active = false;
+			h.history = 0;
+			h.hull.clear();
+		}
+	}
+
+	// Hands without a hypothesis start again from clusters that support none.
+	std::array<bool, 2> wanted{!hands_[0].active, !hands_[1].active};
+	if (wanted[0] || wanted[1]) {
+		std::vector<int> candidates;
+		for (size_t ci = 0; ci < clusters.size(); ++ci)
+			if (!taken[ci] && !(ci < a.supported.size() && a.supported[ci]))
+				candidates.push_back(int(ci));
+		const auto pick = initial_assignment(clusters, candidates, wanted, frame);
+		for (int i = 0; i < 2; ++i)
+			if (wanted[i] && pick[i] >= 0)
+				start(hands_[i], clusters[pick[i]], labels);
+	}
+
+	for (int i = 0; i < 2; ++i) {
+		const Hand &h = hands_[i];
+		HandEstimate &est = out.hands[i];
+		est.has_position = h.ever;
+		est.ellipse = h.ellipse;
+		if (!h.active || h.missed > 0) {
+			est.state = HandState::Lost;
+			est.confidence = 0.0;
+			est.pixels = 0;
+			continue;
+		}
+		const bool shared = hands_[1 - i].active && a.cluster[i] >= 0 &&
+				    a.cluster[i] == a.cluster[1 - i];
+		est.state = shared ? HandState::Occluded : HandState::Tracked;
+		est.pixels = int(a.cluster[i] >= 0 ? a.assigned[i].n : 0);
+		const double area = M_PI * h.ellipse.alpha * h.ellipse.beta;
+		est.confidence = area > 0 ? std::min(1.0, est.pixels / area) : 0.0;
+		if (est.pixels == 0) // just (re)started from a cluster
+			est.confidence = 0.5;
+	}
+}
+
+} // namespace handtrack

@@ -1,0 +1,113 @@
+#include "handtrack/source.hpp"
+
+#include <opencv2/videoio.hpp>
+
+#include <chrono>
+#include <filesystem>
+
+namespace handtrack {
+
+namespace {
+
+std::int64_t steady_now_ns()
+{
+	return std::chrono::duration_cast<std::chrono::nanoseconds>(
+		   std::chrono::steady_clock::now().time_since_epoch())
+	    .count();
+}
+
+class FileSource : public FrameSource {
+public:
+	bool open(const std::string &path, std::string *error)
+	{
+		path_ = path;
+		if (!std::filesystem::exists(path)) {
+			if (error)
+				*error = "file source: no such file '" + path + "'";
+			return false;
+		}
+		if (!cap_.open(path) || !cap_.isOpened()) {
+			if (error)
+				*error = "file source: OpenCV cannot decode '" + path + "'";
+			return false;
+		}
+		fps_ = cap_.get(cv::CAP_PROP_FPS);
+		if (!(fps_ > 0.0))
+			fps_ = 30.0;
+		size_ = {int(cap_.get(cv::CAP_PROP_FRAME_WIDTH)), int(cap_.get(cv::CAP_PROP_FRAME_HEIGHT))};
+		count_ = long(cap_.get(cv::CAP_PROP_FRAME_COUNT));
+		return true;
+	}
+	bool read(cv::Mat &bgr, FrameInfo &info) override
+	{
+		if (!cap_.read(bgr) || bgr.empty())
+			return false;
+		info.sequence = seq_++;
+		info.timestamp_ns = steady_now_ns();
+		info.truth.reset();
+		return true;
+	}
+	std::string describe() const override { return "file:" + path_; }
+	double fps() const override { return fps_; }
+	cv::Size size() const override { return size_; }
+	long frame_count() const override { return count_ > 0 ? count_ : -1; }
+
+private:
+	std::string path_;
+	cv::VideoCapture cap_;
+	double fps_ = 30.0;
+	cv::Size size_;
+	long count_ = -1;
+	std::int64_t seq_ = 0;
+};
+
+class SyntheticSource : public FrameSource {
+public:
+	explicit SyntheticSource(std::string_view scene) : scene_(scene) {}
+	bool read(cv::Mat &bgr, FrameInfo &info) override
+	{
+		if (next_ >= scene_.frame_count())
+			return false;
+		SceneTruth truth;
+		scene_.render(next_, bgr, truth);
+		info.sequence = next_++;
+		info.timestamp_ns = steady_now_ns();
+		info.truth = truth;
+		return true;
+	}
+	std::string describe() const override { return "synthetic:" + scene_.name(); }
+	double fps() const override { return scene_.fps(); }
+	cv::Size size() const override { return scene_.size(); }
+	long frame_count() const override { return scene_.frame_count(); }
+
+private:
+	SyntheticScene scene_;
+	int next_ = 0;
+};
+
+} // namespace
+
+std::unique_ptr<FrameSource> open_source(std::string_view uri, std::string *error)
+{
+	const auto colon = uri.find(':');
+	const std::string_view scheme = uri.substr(0, colon);
+	const std::string_view rest = colon == std::string_view::npos ? "" : uri.substr(colon + 1);
+	if (scheme == "file") {
+		auto s = std::make_unique<FileSource>();
+		if (!s->open(std::string(rest), error))
+			return nullptr;
+		return s;
+	}
+	if (scheme == "synthetic") {
+		const std::string_view scene = rest.empty() ? std::string_view("basic") : rest;
+		if (!SyntheticScene::exists(scene, error))
+			return nullptr;
+		return std::make_unique<SyntheticSource>(scene);
+	}
+	if (error)
+		*error = "unknown source '" + std::string(uri) +
+			 "' (expected file:PATH or synthetic[:SCENE])";
+	return nullptr;
+}
+
+} // namespace handtrack

@@ -1,0 +1,134 @@
+#include "handtrack/tracker.hpp"
+
+#include "handtrack/association.hpp"
+#include "handtrack/background_model.hpp"
+#include "handtrack/clusters.hpp"
+#include "handtrack/face_detector.hpp"
+#include "handtrack/hand_tracker.hpp"
+#include "handtrack/skin_model.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+namespace handtrack {
+
+struct Tracker::Impl {
+	explicit Impl(const Config &c)
+	    : config(c), face(c.face), skin(c.skin), background(c.background),
+	      clusters(c.clusters, c.tracking.ellipse_scale), hands(c.tracking)
+	{
+	}
+
+	Config config;
+	FaceDetector face;
+	SkinModel skin;
+	BackgroundModel background;
+	ClusterFinder clusters;
+	HandTracker hands;
+
+	std::int64_t frame = 0;
+	TrackerDebug dbg;
+	cv::Mat grey, hsv, repair_mask;
+	std::vector<Cluster> found;
+	Association assoc;
+
+	void label_and_associate(const std::optional<cv::Rect> &face_box)
+	{
+		cv::bitwise_and(dbg.skin, dbg.foreground, dbg.fg_skin);
+		const cv::Rect *fp = face_box ? &*face_box : nullptr;
+		clusters.find(dbg.fg_skin, clusters.min_area(dbg.frame.size(), fp), dbg.labels, found);
+		associate(dbg.labels, found, hands.predict(), assoc);
+	}
+
+	FrameResult process(const cv::Mat &input)
+	{
+		FrameResult r;
+		r.frame = frame++;
+		double scale = 1.0;
+		if (config.processing_width > 0 && input.cols != config.processing_width) {
+			scale = double(config.processing_width) / input.cols;
+			cv::resize(input, dbg.frame, cv::Size(), scale, scale, cv::INTER_AREA);
+		} else {
+			input.copyTo(dbg.frame);
+		}
+		const cv::Mat &bgr = dbg.frame;
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+
+		const FaceDetector::Result f = face.process(bgr, grey);
+		r.face_detected_this_frame = f.detected;
+		if (f.detected)
+			skin.learn(hsv, *f.face);
+		skin.observe_frame(hsv);
+		skin.segment(hsv, dbg.skin_prob, dbg.skin);
+		background.apply(bgr, dbg.foreground);
+
+		label_and_associate(f.face);
+
+		// Stationary-hand repair: where a predicted ellipse is starved of
+		// foreground, MOG2 has absorbed a still hand; restore skin as
+		// foreground inside the hull of that hand's previous cluster.
+		bool repair = false;
+		for (Side s : kSides)
+			if (hands.needs_repair(s, assoc)) {
+				if (!repair) {
+					repair_mask.create(bgr.size(), CV_8U);
+					repair_mask.setTo(0);
+				}
+				repair = true;
+				cv::fillConvexPoly(repair_mask, hands.previous_hull(s), cv::Scalar(255));
+			}
+		if (repair) {
+			cv::bitwise_and(dbg.skin, repair_mask, repair_mask);
+			cv::bitwise_or(dbg.foreground, repair_mask, dbg.foreground);
+			label_and_associate(f.face);
+			r.repaired = true;
+		}
+
+		hands.update(dbg.labels, found, assoc, bgr.size(), r);
+		r.clusters = int(found.size());
+		r.face = f.face;
+
+		if (scale != 1.0) {
+			const double inv = 1.0 / scale;
+			for (HandEstimate &h : r.hands) {
+				h.ellipse.cx = (h.ellipse.cx + 0.5) * inv - 0.5;
+				h.ellipse.cy = (h.ellipse.cy + 0.5) * inv - 0.5;
+				h.ellipse.alpha *= inv;
+				h.ellipse.beta *= inv;
+			}
+			if (r.face) {
+				const cv::Rect &b = *r.face;
+				r.face = cv::Rect(cvRound(b.x * inv), cvRound(b.y * inv),
+						  cvRound(b.width * inv), cvRound(b.height * inv));
+			}
+		}
+		return r;
+	}
+};
+
+Tracker::Tracker() = default;
+Tracker::~Tracker() = default;
+
+std::unique_ptr<Tracker> Tracker::create(const Config &config, std::string *error)
+{
+	std::unique_ptr<Tracker> t(new Tracker());
+	t->impl_ = std::make_unique<Impl>(config);
+	if (!t->impl_->face.load(error))
+		return nullptr;
+	return t;
+}
+
+FrameResult Tracker::process(const cv::Mat &bgr) { return impl_->process(bgr); }
+const TrackerDebug &Tracker::debug() const { return impl_->dbg; }
+const Config &Tracker::config() const { return impl_->config; }
+
+void Tracker::reset()
+{
+	impl_->face.reset();
+	impl_->skin.reset();
+	impl_->background.reset();
+	impl_->hands.reset();
+	impl_->frame = 0;
+}
+
+} // namespace handtrack

@@ -1,0 +1,20 @@
+#include "handtrack/types.hpp"
+
+namespace handtrack {
+
+const char *side_name(Side s) { return s == Side::Right ? "right" : "left"; }
+
+const char *state_name(HandState s)
+{
+	switch (s) {
+	case HandState::Tracked:
+		return "tracked";
+	case HandState::Occluded:
+		return "occluded";
+	case HandState::Lost:
+		break;
+	}
+	return "lost";
+}
+
+} // namespace handtrack

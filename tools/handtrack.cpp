@@ -1,0 +1,209 @@
+// handtrack: the tools beside the daemon.
+//   handtrack run  --source URI [--preset P]      print hand positions per frame
+//   handtrack eval --mode T --clips DIR [...]      score tracking on annotated clips
+#include "handtrack/clip_runner.hpp"
+#include "handtrack/config.hpp"
+#include "handtrack/evaluation.hpp"
+#include "handtrack/report.hpp"
+#include "handtrack/synthetic_scene.hpp"
+
+#include "terminal.hpp"
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+using namespace handtrack;
+namespace fs = std::filesystem;
+
+namespace {
+
+int fail(const std::string &message)
+{
+	std::fprintf(stderr, "handtrack: %s\n", message.c_str());
+	return 1;
+}
+
+bool make_config(const std::string &preset, Config &config, std::string *error)
+{
+	return Config::from_preset_name(preset, config, error);
+}
+
+int run_command(const std::string &uri, const std::string &preset, const std::string &debug_dir)
+{
+	Config config;
+	std::string error;
+	if (!make_config(preset, config, &error))
+		return fail(error);
+	ClipRun run;
+	std::printf("# source %s, preset %s; frame right(x,y,state) left(x,y,state)\n", uri.c_str(),
+		    preset.c_str());
+	const bool ok = run_source(
+	    config, uri, run, &error,
+	    [&](long i, long) {
+		    const FrameResult &r = run.results.empty() ? FrameResult{} : run.results.back();
+		    (void)i;
+		    std::printf("%lld", static_cast<long long>(r.frame));
+		    for (Side s : kSides) {
+			    const HandEstimate &h = r.hand(s);
+			    if (h.has_position)
+				    std::printf("  %s %.1f %.1f %s", side_name(s), h.ellipse.cx,
+						h.ellipse.cy, state_name(h.state));
+			    else
+				    std::printf("  %s - - %s", side_name(s), state_name(h.state));
+		    }
+		    std::printf("\n");
+		    std::fflush(stdout);
+	    },
+	    debug_dir);
+	if (!ok)
+		return fail(error);
+	return 0;
+}
+
+struct EvalOptions {
+	std::string mode = "T";
+	std::string preset = "default";
+	std::string clips;
+	std::string json;
+	std::string report;
+	std::string only;
+	std::string debug_dir;
+};
+
+int eval_command(const EvalOptions &o)
+{
+	if (o.mode != "T")
+		return fail("--mode " + o.mode +
+			    ": this build implements the tracking phase only (T); DT and DTL come "
+			    "with the detection and learning phases");
+	Config config;
+	std::string error;
+	if (!make_config(o.preset, config, &error))
+		return fail(error);
+	std::vector<ClipEntry> clips;
+	if (!read_clip_list((fs::path(o.clips) / "clips.csv").string(), clips, &error))
+		return fail(error);
+
+	std::vector<ClipScore> scores;
+	Progress progress(stderr_is_terminal());
+	for (size_t i = 0; i < clips.size(); ++i) {
+		const ClipEntry &c = clips[i];
+		if (!o.only.empty() && c.name != o.only)
+			continue;
+		std::vector<LabelRow> labels;
+		if (!read_labels((fs::path(o.clips) / "labels" / (c.name + ".csv")).string(), labels,
+				 &error))
+			return fail(error);
+		ClipRun run;
+		const std::string uri = "file:" + (fs::path(o.clips) / c.file).string();
+		const std::string dbg = o.debug_dir.empty() ? "" : o.debug_dir + "/" + c.name;
+		if (!run_source(
+			config, uri, run, &error,
+			[&](long f, long total) {
+				progress.update("[" + std::to_string(i + 1) + "/" +
+						std::to_string(clips.size()) + "] " + c.name + " frame " +
+						std::to_string(f) + "/" + std::to_string(total));
+			},
+			dbg))
+			return fail(error);
+		if (run.positions.size() != labels.size())
+			std::fprintf(stderr,
+				     "handtrack: warning: %s decoded %zu frames, labels have %zu\n",
+				     c.name.c_str(), run.positions.size(), labels.size());
+		scores.push_back(score_clip(c.name, c.shoulder_px / 10.0, run.positions, labels));
+	}
+	progress.done();
+	const OverallScore overall = score_overall(scores);
+
+	std::printf("mode %s, preset %s, clips %s\n", o.mode.c_str(), o.preset.c_str(),
+		    o.clips.c_str());
+	std::printf("%-28s %6s %7s %14s %14s %6s\n", "clip", "frames", "radius", "right", "left",
+		    "swaps");
+	for (const ClipScore &s : scores) {
+		char hand[2][32];
+		for (int h = 0; h < 2; ++h) {
+			if (s.hands[h].evaluated)
+				std::snprintf(hand[h], sizeof hand[h], "%.3f (%d)", s.hands[h].lambda(),
+					      s.hands[h].evaluated);
+			else
+				std::snprintf(hand[h], sizeof hand[h], "-");
+		}
+		std::printf("%-28s %6d %7.1f %14s %14s %6d\n", s.name.c_str(), s.frames, s.radius,
+			    hand[0], hand[1], s.swaps);
+	}
+	std::printf("overall: mean_lambda %.3f over %d hands, success_rate %.3f, swaps %d\n",
+		    overall.mean_lambda, overall.evaluated_hands, overall.success_rate, overall.swaps);
+
+	if (!o.json.empty()) {
+		nlohmann::json j;
+		j["mode"] = o.mode;
+		j["preset"] = o.preset;
+		j["clips"] = nlohmann::json::array();
+		for (const ClipScore &s : scores) {
+			nlohmann::json c;
+			c["name"] = s.name;
+			c["frames"] = s.frames;
+			for (Side side : kSides) {
+				const HandScore &h = s.hands[index(side)];
+				c[side_name(side)] = {{"lambda", h.lambda()}, {"evaluated", h.evaluated}};
+			}
+			c["swaps"] = s.swaps;
+			j["clips"].push_back(c);
+		}
+		j["overall"] = {{"mean_lambda", overall.mean_lambda},
+				{"success_rate", overall.success_rate},
+				{"swaps", overall.swaps}};
+		std::ofstream f(o.json);
+		if (!(f << j.dump(2) << "\n"))
+			return fail("cannot write --json file '" + o.json + "'");
+	}
+	if (!o.report.empty()) {
+		ReportMeta meta{o.mode, o.preset, o.clips};
+		if (!write_report(o.report, meta, scores, overall, &error))
+			return fail(error);
+	}
+	return 0;
+}
+
+} // namespace
+
+int main(int argc, char **argv)
+{
+	CLI::App app{"handtrack: tools for the two-hand tracker (run a source, evaluate on clips)"};
+	app.require_subcommand(1);
+
+	std::string run_uri = "synthetic", run_preset = "default", run_debug;
+	auto *run = app.add_subcommand("run", "Track a source and print both hands per frame");
+	run->add_option("--source", run_uri, "file:PATH or synthetic[:SCENE]")->capture_default_str();
+	run->add_option("--preset", run_preset, "thesis or default")->capture_default_str();
+	run->add_option("--overlay", run_debug, "Write an overlay PNG per frame into this directory");
+
+	EvalOptions eo;
+	auto *eval = app.add_subcommand("eval", "Score tracking on annotated clips (ALGORITHM.md 4)");
+	eval->add_option("--mode", eo.mode, "Configuration: T")->capture_default_str();
+	eval->add_option("--preset", eo.preset, "thesis or default")->capture_default_str();
+	eval->add_option("--clips", eo.clips, "Directory with clips.csv and labels/")->required();
+	eval->add_option("--json", eo.json, "Write the scores as JSON to this file");
+	eval->add_option("--report", eo.report, "Write a Markdown report with plots into this directory");
+	eval->add_option("--clip", eo.only, "Evaluate only the clip of this name");
+	eval->add_option("--overlay", eo.debug_dir, "Write overlay PNGs per clip into this directory");
+
+	auto *scenes = app.add_subcommand("scenes", "List the synthetic scenes");
+
+	CLI11_PARSE(app, argc, argv);
+	if (*run)
+		return run_command(run_uri, run_preset, run_debug);
+	if (*eval)
+		return eval_command(eo);
+	if (*scenes) {
+		for (const SceneInfo &s : SyntheticScene::scenes())
+			std::printf("%-14s %s\n", s.name.c_str(), s.description.c_str());
+		return 0;
+	}
+	return 0;
+}
