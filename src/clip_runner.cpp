@@ -17,7 +17,7 @@ void draw_overlay(const cv::Mat &frame, const cv::Mat &skin, const FrameResult &
 	if (!skin.empty()) {
 		cv::Mat s;
 		cv::resize(skin, s, frame.size(), 0, 0, cv::INTER_NEAREST);
-		out.setTo(cv::Scalar(0, 255, 0), s);
+		out.setTo(cv::Scalar(255, 0, 255), s);
 		cv::addWeighted(frame, 0.6, out, 0.4, 0, out);
 	}
 	if (r.face)
@@ -70,7 +70,7 @@ bool run_source(const Config &config, const std::string &uri, ClipRun &out, std:
 		if (info.truth)
 			out.truth.push_back(*info.truth);
 		if (!debug_dir.empty()) {
-			draw_overlay(frame, tracker->debug().skin, r, info.truth, overlay);
+			draw_overlay(frame, tracker->debug().labels > 0, r, info.truth, overlay);
 			char name[32];
 			std::snprintf(name, sizeof name, "/%04ld.png", long(r.frame));
 			cv::imwrite(debug_dir + name, overlay);

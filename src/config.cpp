@@ -28,13 +28,17 @@ Config Config::defaults()
 	c.skin.sat_bins = 32;
 	c.skin.sample_radius_fraction = 0.3;
 	c.skin.histogram_blur_sigma = 1.0;
-	c.skin.threshold = 40;
+	c.skin.threshold = 80;
 	c.skin.model_update_rate = 0.3;
+	c.skin.background_ratio = true;
+	c.skin.ratio_prior = 0.0005;
 
 	c.clusters.open_radius = 1;
 	c.clusters.close_radius = 2;
 	c.clusters.min_area_face_fraction = 0.05;
 
+	c.background.require = BackgroundConfig::Require::FaceZone;
+	c.tracking.init = TrackingConfig::Init::FaceSides;
 	c.tracking.ellipse_scale = 2.0;
 	c.tracking.lost_after_frames = 1;
 	return c;

@@ -65,12 +65,12 @@ void HandTracker::cluster_hull(const Cluster &c, const cv::Mat &labels,
 		cv::convexHull(scratch, hull);
 }
 
-void HandTracker::start(Hand &h, const Cluster &c, const cv::Mat &labels)
+void HandTracker::start(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels)
 {
 	h.active = true;
 	h.ever = true;
-	h.ellipse = c.ellipse;
-	h.prev[0] = {c.ellipse.cx, c.ellipse.cy};
+	h.ellipse = e;
+	h.prev[0] = {e.cx, e.cy};
 	h.prev[1] = h.prev[0];
 	h.history = 1;
 	h.missed = 0;
@@ -125,8 +125,63 @@ std::array<int, 2> HandTracker::initial_assignment(const std::vector<Cluster> &c
 	return pick;
 }
 
+void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<Cluster> &clusters,
+				      const std::vector<int> &candidates, const cv::Size &frame,
+				      const FaceZone *face)
+{
+	std::vector<int> usable;
+	for (int ci : candidates)
+		if (!face || !face->contains(clusters[ci].ellipse.cx, clusters[ci].ellipse.cy))
+			usable.push_back(ci);
+	const bool want[2] = {!hands_[0].active, !hands_[1].active};
+	const double mid = face ? face->face.cx : frame.width / 2.0;
+
+	if (want[0] && want[1] && usable.size() == 1 && face) {
+		const Cluster &c = clusters[usable[0]];
+		const double face_area = 4.0 * face->face.alpha * face->face.beta;
+		if (c.area > config_.init_split_face_fraction * face_area) {
+			// Both hands in one cluster (clasped, touching): split it at its
+			// centre; the image-left half is the RIGHT hand.
+			PixelMoments half[2];
+			for (int y = c.box.y; y < c.box.y + c.box.height; ++y) {
+				const int *l = labels.ptr<int>(y);
+				for (int x = c.box.x; x < c.box.x + c.box.width; ++x)
+					if (l[x] == c.label)
+						half[x < c.ellipse.cx ? 0 : 1].add(x, y);
+			}
+			for (int i = 0; i < 2; ++i) {
+				Ellipse e;
+				if (ellipse_from_moments(half[i], config_.ellipse_scale, e))
+					start(hands_[i], e, c, labels);
+			}
+			return;
+		}
+	}
+	// Otherwise each wanted hand takes the largest usable cluster on its side
+	// of the face.
+	int used = -1;
+	for (int i = 0; i < 2; ++i) {
+		if (!want[i])
+			continue;
+		int best = -1;
+		for (int ci : usable) {
+			if (ci == used)
+				continue;
+			const bool on_side = i == 0 ? clusters[ci].ellipse.cx < mid
+						    : clusters[ci].ellipse.cx >= mid;
+			if (on_side && (best < 0 || clusters[ci].area > clusters[best].area))
+				best = ci;
+		}
+		if (best >= 0) {
+			start(hands_[i], clusters[best].ellipse, clusters[best], labels);
+			used = best;
+		}
+	}
+}
+
 void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
-			 const Association &a, const cv::Size &frame, FrameResult &out)
+			 const Association &a, const cv::Size &frame, const FaceZone *face,
+			 FrameResult &out)
 {
 	std::vector<char> taken(clusters.size(), 0);
 	for (int i = 0; i < 2; ++i) {
@@ -152,10 +207,15 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 		for (size_t ci = 0; ci < clusters.size(); ++ci)
 			if (!taken[ci] && !(ci < a.supported.size() && a.supported[ci]))
 				candidates.push_back(int(ci));
-		const auto pick = initial_assignment(clusters, candidates, wanted, frame);
-		for (int i = 0; i < 2; ++i)
-			if (wanted[i] && pick[i] >= 0)
-				start(hands_[i], clusters[pick[i]], labels);
+		if (config_.init == TrackingConfig::Init::FaceSides) {
+			start_by_face_sides(labels, clusters, candidates, frame, face);
+		} else {
+			const auto pick = initial_assignment(clusters, candidates, wanted, frame);
+			for (int i = 0; i < 2; ++i)
+				if (wanted[i] && pick[i] >= 0)
+					start(hands_[i], clusters[pick[i]].ellipse, clusters[pick[i]],
+					      labels);
+		}
 	}
 
 	for (int i = 0; i < 2; ++i) {

@@ -4,6 +4,7 @@
 #include "handtrack/background_model.hpp"
 #include "handtrack/clusters.hpp"
 #include "handtrack/face_detector.hpp"
+#include "handtrack/face_zone.hpp"
 #include "handtrack/hand_tracker.hpp"
 #include "handtrack/skin_model.hpp"
 
@@ -27,7 +28,8 @@ struct Tracker::Impl {
 
 	std::int64_t frame = 0;
 	TrackerDebug dbg;
-	cv::Mat grey, hsv, repair_mask;
+	cv::Mat grey, hsv, repair_mask, zone_mask;
+	std::optional<FaceZone> zone;
 	std::vector<Cluster> found;
 	Association assoc;
 
@@ -61,6 +63,18 @@ struct Tracker::Impl {
 		skin.observe_frame(hsv);
 		skin.segment(hsv, dbg.skin_prob, dbg.skin);
 		background.apply(bgr, dbg.foreground);
+		zone.reset();
+		if (f.face)
+			zone = FaceZone::around(*f.face, config.background);
+		if (config.background.require == BackgroundConfig::Require::FaceZone) {
+			// Outside the face zone skin alone counts.
+			zone_mask.create(bgr.size(), CV_8U);
+			zone_mask.setTo(0);
+			if (zone)
+				zone->draw(zone_mask);
+			cv::bitwise_not(zone_mask, zone_mask);
+			cv::bitwise_or(dbg.foreground, zone_mask, dbg.foreground);
+		}
 
 		label_and_associate(f.face);
 
@@ -84,7 +98,7 @@ struct Tracker::Impl {
 			r.repaired = true;
 		}
 
-		hands.update(dbg.labels, found, assoc, bgr.size(), r);
+		hands.update(dbg.labels, found, assoc, bgr.size(), zone ? &*zone : nullptr, r);
 		r.clusters = int(found.size());
 		r.face = f.face;
 

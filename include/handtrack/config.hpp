@@ -48,8 +48,17 @@ struct BackgroundConfig {
 	bool detect_shadows = true; // shadows are marked 127 and do not count as foreground
 	int update_every = 2;       // the model learns on every N-th frame
 	double learning_rate = -1.0; // -1 = OpenCV's automatic rate
-	// Default preset: a pixel also counts as foreground where it is skin and
-	// the thesis' repair would otherwise be needed to find it; see Tracking.
+	// Where foreground is required. Everywhere: skin AND foreground, the
+	// thesis' rule. FaceZone: only inside the zone of the face and neck
+	// (where a hand in front of the face must be told from the face by its
+	// motion); elsewhere skin alone counts, so still hands are never absorbed.
+	enum class Require { Everywhere, FaceZone } require = Require::Everywhere;
+	// The face zone: an ellipse around the face box with these half-axes as
+	// multiples of the box's half width and half height, plus the neck below.
+	double face_zone_width = 1.2;
+	double face_zone_height = 1.3;
+	double neck_zone_width = 0.8;  // x face width
+	double neck_zone_height = 0.6; // x face height, below the face box
 };
 
 struct ClusterConfig {
@@ -75,6 +84,15 @@ struct TrackingConfig {
 	// from the body (future work 7.3.1).
 	bool hand_end_of_arm = false;
 	double arm_elongation = 2.5; // alpha / beta above which a cluster is an arm
+	// How a hand without a hypothesis is (re)started. BottomCorners: the
+	// thesis' rule (nearest the image's bottom-left is RIGHT, bottom-right
+	// LEFT). FaceSides: candidates on the image-left of the face centre are
+	// RIGHT, on its right LEFT; clusters inside the face zone are not hands;
+	// one cluster holding both hands is split at its centre.
+	enum class Init { BottomCorners, FaceSides } init = Init::BottomCorners;
+	// FaceSides: a cluster holds both hands when its area exceeds this
+	// multiple of the face area while no other candidate exists.
+	double init_split_face_fraction = 0.6;
 };
 
 enum class Preset { Thesis, Default };

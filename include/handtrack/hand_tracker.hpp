@@ -6,6 +6,7 @@
 
 #include "handtrack/association.hpp"
 #include "handtrack/config.hpp"
+#include "handtrack/face_zone.hpp"
 
 #include <array>
 #include <optional>
@@ -27,8 +28,10 @@ public:
 
 	// Applies the association; hands left without a cluster may be
 	// re-initialised from clusters that support no hypothesis.
+	// face: the face zone this frame, if a face is known.
 	void update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
-		    const Association &a, const cv::Size &frame, FrameResult &out);
+		    const Association &a, const cv::Size &frame, const FaceZone *face,
+		    FrameResult &out);
 	void reset();
 
 	// The thesis' initial rule: the cluster nearest the image's bottom-left
@@ -49,7 +52,11 @@ private:
 		std::vector<cv::Point> hull;
 		bool ever = false;
 	};
-	void start(Hand &h, const Cluster &c, const cv::Mat &labels);
+	void start(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels);
+	// The FaceSides rule; fills ellipses for the hands it starts.
+	void start_by_face_sides(const cv::Mat &labels, const std::vector<Cluster> &clusters,
+				 const std::vector<int> &candidates, const cv::Size &frame,
+				 const FaceZone *face);
 	void take(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels);
 	static void cluster_hull(const Cluster &c, const cv::Mat &labels, std::vector<cv::Point> &hull,
 				 std::vector<cv::Point> &scratch);

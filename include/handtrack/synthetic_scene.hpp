@@ -13,7 +13,11 @@
 namespace handtrack {
 
 struct HandTruth {
-	cv::Point2d centre; // centre of the hand's visible shape (palm + fingers), pixels
+	// Centroid of the hand's full drawn shape (palm + fingers, not the sleeve), in pixels,
+	// including any part hidden by the other hand or cut by the frame edge, so it stays
+	// continuous through occlusions. While the hand is unoccluded and inside the frame it
+	// is exactly the centroid of its skin pixels.
+	cv::Point2d centre;
 	bool visible = false; // false when fully hidden (by the other hand, or out of frame)
 	double occluded_fraction = 0.0; // part of the hand hidden by the other hand
 };
@@ -36,6 +40,9 @@ public:
 	// False (with *error listing the valid names) for an unknown scene.
 	static bool exists(std::string_view name, std::string *error);
 
+	// Throws std::invalid_argument for an unknown name (use exists() to check first) or a
+	// size smaller than 64x48. The scene is laid out for 640x480 and scaled uniformly to
+	// size, centred; "rwth" reads its trajectory here (see scenes() for where from).
 	SyntheticScene(std::string_view name, cv::Size size = {640, 480});
 	const std::string &name() const { return name_; }
 	cv::Size size() const { return size_; }
@@ -47,11 +54,27 @@ public:
 	void render(int index, cv::Mat &bgr, SceneTruth &truth) const;
 
 private:
+	enum class Kind { Basic, Crossing, Occlusion, Still, Distractor, Illumination, FaceTurn, Rwth };
+	enum class HeadView { Frontal, Profile, Back };
+	struct HandPose;  // defined in synthetic_scene.cpp
+	struct FramePlan; // everything that moves in one frame, from the index alone
+
+	FramePlan plan(int index) const;
+	void render_backgrounds();
+	cv::Point2d to_pixels(cv::Point2d design) const { return origin_ + design * scale_; }
+
 	std::string name_;
 	cv::Size size_;
 	int frames_ = 0;
-	cv::Mat background_; // rendered once
-	cv::Mat skin_texture_;
+	Kind kind_ = Kind::Basic;
+	double scale_ = 1.0;  // pixels per unit of the 640x480 design space
+	cv::Point2d origin_; // where the design space's (0, 0) lands
+	cv::Mat background_; // rendered once: wall, torso, upper arms, neck, frontal head
+	cv::Mat background_profile_, background_back_; // "face_turn" only: the turned head
+	cv::Mat person_mask_; // the person in background_, so the distractor passes behind
+	cv::Mat skin_texture_; // CV_32FC3 offsets added to the skin tone, in hand-local pixels
+	// "rwth": per-frame palm centres in design units, from the recording or the fallback.
+	std::vector<cv::Point2d> recorded_right_, recorded_left_;
 };
 
 } // namespace handtrack
