@@ -22,7 +22,8 @@ Config Config::defaults()
 	c.face.detect_interval = 1;
 	c.face.min_size_fraction = 0.08;
 	c.face.hold_frames = 1 << 30;
-	c.face.follow_between_detections = false;
+	c.face.max_jump_widths = 0.75;
+	c.face.max_centre_height = 0.6;
 
 	c.skin.hue_bins = 30;
 	c.skin.sat_bins = 32;
@@ -37,7 +38,11 @@ Config Config::defaults()
 	c.clusters.close_radius = 2;
 	c.clusters.min_area_face_fraction = 0.05;
 
-	c.background.require = BackgroundConfig::Require::FaceZone;
+	c.background.require = BackgroundConfig::Require::Everywhere;
+	c.tracking.keep_previous_hull = true;
+	c.tracking.init_from_static_skin = true;
+	c.tracking.init_max_side_widths = 2.5;
+	c.tracking.init_max_above = 0.5;
 	c.tracking.init = TrackingConfig::Init::FaceSides;
 	c.tracking.ellipse_scale = 2.0;
 	c.tracking.lost_after_frames = 1;

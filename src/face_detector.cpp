@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 
 namespace handtrack {
 
@@ -35,21 +36,35 @@ std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 		cv::resize(grey, small_, cv::Size(), scale, scale, cv::INTER_AREA);
 		img = &small_;
 	}
+	frame_height_ = grey.rows;
 	cv::Rect roi(0, 0, img->cols, config_.top_half_only ? img->rows / 2 : img->rows);
 	const int min_side = std::max(12, int(config_.min_size_fraction * img->rows));
-	std::vector<cv::Rect> faces;
-	cascade_.detectMultiScale((*img)(roi), faces, config_.scale_factor, config_.min_neighbors, 0,
-				  cv::Size(min_side, min_side));
-	if (faces.empty())
-		return std::nullopt;
-	// The signer is the largest face in view.
-	const cv::Rect best = *std::max_element(faces.begin(), faces.end(),
-						[](const cv::Rect &a, const cv::Rect &b) {
-							return a.area() < b.area();
-						});
+	cascade_.detectMultiScale((*img)(roi), faces_, config_.scale_factor, config_.min_neighbors,
+				  0, cv::Size(min_side, min_side));
 	const double inv = 1.0 / scale;
-	return cv::Rect(cvRound(best.x * inv), cvRound(best.y * inv), cvRound(best.width * inv),
-			cvRound(best.height * inv));
+	std::optional<cv::Rect> best;
+	for (const cv::Rect &f : faces_) {
+		const cv::Rect full(cvRound(f.x * inv), cvRound(f.y * inv), cvRound(f.width * inv),
+				    cvRound(f.height * inv));
+		if (!plausible(full))
+			continue;
+		// The signer is the largest plausible face in view.
+		if (!best || full.area() > best->area())
+			best = full;
+	}
+	return best;
+}
+
+bool FaceDetector::plausible(const cv::Rect &f) const
+{
+	if (f.y + f.height / 2.0 > config_.max_centre_height * frame_height_)
+		return false;
+	if (config_.max_jump_widths <= 0.0 || !last_ || since_seen_ > config_.relocate_after_frames)
+		return true;
+	const double jump = std::hypot(f.x + f.width / 2.0 - (last_->x + last_->width / 2.0),
+				       f.y + f.height / 2.0 - (last_->y + last_->height / 2.0));
+	const double size = double(f.width) / last_->width;
+	return jump <= config_.max_jump_widths * last_->width && size > 0.6 && size < 1.6;
 }
 
 FaceDetector::Result FaceDetector::process(const cv::Mat &, const cv::Mat &grey)

@@ -130,9 +130,22 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 				      const FaceZone *face)
 {
 	std::vector<int> usable;
-	for (int ci : candidates)
-		if (!face || !face->contains(clusters[ci].ellipse.cx, clusters[ci].ellipse.cy))
-			usable.push_back(ci);
+	for (int ci : candidates) {
+		const Ellipse &e = clusters[ci].ellipse;
+		if (face) {
+			if (face->contains(e.cx, e.cy))
+				continue;
+			// face->face holds the zone's half axes; the face box is smaller.
+			const double fw = 2.0 * face->face.alpha, fh = 2.0 * face->face.beta;
+			if (config_.init_max_side_widths > 0 &&
+			    std::abs(e.cx - face->face.cx) > config_.init_max_side_widths * fw)
+				continue;
+			if (config_.init_max_above > 0 &&
+			    face->face.cy - e.cy > config_.init_max_above * fh)
+				continue;
+		}
+		usable.push_back(ci);
+	}
 	const bool want[2] = {!hands_[0].active, !hands_[1].active};
 	const double mid = face ? face->face.cx : frame.width / 2.0;
 
@@ -180,10 +193,8 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 }
 
 void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
-			 const Association &a, const cv::Size &frame, const FaceZone *face,
-			 FrameResult &out)
+			 const Association &a)
 {
-	std::vector<char> taken(clusters.size(), 0);
 	for (int i = 0; i < 2; ++i) {
 		Hand &h = hands_[i];
 		if (!h.active)
@@ -192,32 +203,33 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 		Ellipse e;
 		if (ci >= 0 && ellipse_from_moments(a.assigned[i], config_.ellipse_scale, e)) {
 			take(h, e, clusters[ci], labels);
-			taken[ci] = 1;
 		} else if (++h.missed >= config_.lost_after_frames) {
 			h.active = false;
 			h.history = 0;
 			h.hull.clear();
 		}
 	}
+}
 
-	// Hands without a hypothesis start again from clusters that support none.
-	std::array<bool, 2> wanted{!hands_[0].active, !hands_[1].active};
-	if (wanted[0] || wanted[1]) {
-		std::vector<int> candidates;
-		for (size_t ci = 0; ci < clusters.size(); ++ci)
-			if (!taken[ci] && !(ci < a.supported.size() && a.supported[ci]))
-				candidates.push_back(int(ci));
-		if (config_.init == TrackingConfig::Init::FaceSides) {
-			start_by_face_sides(labels, clusters, candidates, frame, face);
-		} else {
-			const auto pick = initial_assignment(clusters, candidates, wanted, frame);
-			for (int i = 0; i < 2; ++i)
-				if (wanted[i] && pick[i] >= 0)
-					start(hands_[i], clusters[pick[i]].ellipse, clusters[pick[i]],
-					      labels);
-		}
+void HandTracker::initialise(const cv::Mat &labels, const std::vector<Cluster> &clusters,
+			     const std::vector<int> &candidates, const cv::Size &frame,
+			     const FaceZone *face)
+{
+	if (!wants_hand())
+		return;
+	if (config_.init == TrackingConfig::Init::FaceSides) {
+		start_by_face_sides(labels, clusters, candidates, frame, face);
+		return;
 	}
+	const std::array<bool, 2> wanted{!hands_[0].active, !hands_[1].active};
+	const auto pick = initial_assignment(clusters, candidates, wanted, frame);
+	for (int i = 0; i < 2; ++i)
+		if (wanted[i] && pick[i] >= 0)
+			start(hands_[i], clusters[pick[i]].ellipse, clusters[pick[i]], labels);
+}
 
+void HandTracker::report(const Association &a, FrameResult &out) const
+{
 	for (int i = 0; i < 2; ++i) {
 		const Hand &h = hands_[i];
 		HandEstimate &est = out.hands[i];

@@ -143,7 +143,7 @@ void paint_cloth(cv::Mat &bgr, const cv::Mat &mask, const cv::Vec3d &colour, con
 			if (!m[x])
 				continue;
 			const std::uint32_t h = hash_xyz(x, y, seed);
-			const double light = 1.0 + 0.06 * std::clamp(static_cast<double>(f[x]), -2.0, 2.0);
+			const double light = 1.0 + 0.03 * std::clamp(static_cast<double>(f[x]), -2.0, 2.0);
 			const double weave = hash_noise(h, 0, 4.0);
 			out[x] = to_pixel(colour * light + cv::Vec3d(weave, weave, weave));
 		}
@@ -880,7 +880,7 @@ SyntheticScene::FramePlan SyntheticScene::plan(int t) const
 		left.palm = {400.0 + 6.0 * std::cos(w), 330.0 + 5.0 * std::sin(w)};
 		const cv::Point2d rest(220.0, 322.0);
 		// Slightly to the left of the hidden hand's centre: its thumb points that way.
-		const cv::Point2d cover = left.palm + cv::Point2d(-4.0, -3.0);
+		const cv::Point2d cover = left.palm + cv::Point2d(-8.0, -2.0);
 		const double reach = smoothstep((t - 20.0) / 25.0) * (1.0 - smoothstep((t - 75.0) / 25.0));
 		right.palm = rest + (cover - rest) * reach;
 		right.scale = 1.0 + 0.5 * reach;

@@ -28,7 +28,17 @@ struct Tracker::Impl {
 
 	std::int64_t frame = 0;
 	TrackerDebug dbg;
-	cv::Mat grey, hsv, repair_mask, zone_mask;
+	cv::Mat grey, hsv, repair_mask, zone_mask, motion, init_labels;
+	std::vector<Cluster> init_found;
+	std::vector<int> candidates;
+
+	// mask |= NOT face zone: outside the zone, skin alone counts.
+	void or_outside_zone(cv::Mat &mask)
+	{
+		cv::Mat outside;
+		cv::bitwise_not(zone_mask, outside);
+		cv::bitwise_or(mask, outside, mask);
+	}
 	std::optional<FaceZone> zone;
 	std::vector<Cluster> found;
 	Association assoc;
@@ -66,15 +76,32 @@ struct Tracker::Impl {
 		zone.reset();
 		if (f.face)
 			zone = FaceZone::around(*f.face, config.background);
-		if (config.background.require == BackgroundConfig::Require::FaceZone) {
-			// Outside the face zone skin alone counts.
+		const bool need_zone_mask =
+		    config.background.require == BackgroundConfig::Require::FaceZone ||
+		    config.tracking.init_from_static_skin || config.tracking.keep_previous_hull;
+		if (need_zone_mask) {
 			zone_mask.create(bgr.size(), CV_8U);
 			zone_mask.setTo(0);
 			if (zone)
 				zone->draw(zone_mask);
-			cv::bitwise_not(zone_mask, zone_mask);
-			cv::bitwise_or(dbg.foreground, zone_mask, dbg.foreground);
 		}
+		if (config.tracking.init_from_static_skin)
+			dbg.foreground.copyTo(motion);
+
+		if (config.tracking.keep_previous_hull) {
+			repair_mask.create(bgr.size(), CV_8U);
+			repair_mask.setTo(0);
+			for (Side s : kSides)
+				if (!hands.previous_hull(s).empty())
+					cv::fillConvexPoly(repair_mask, hands.previous_hull(s),
+							   cv::Scalar(255));
+			// Not in the face zone: there the kept hull would lock the
+			// hand onto the face once it passes over it.
+			repair_mask.setTo(0, zone_mask);
+			cv::bitwise_or(dbg.foreground, repair_mask, dbg.foreground);
+		}
+		if (config.background.require == BackgroundConfig::Require::FaceZone)
+			or_outside_zone(dbg.foreground);
 
 		label_and_associate(f.face);
 
@@ -98,7 +125,37 @@ struct Tracker::Impl {
 			r.repaired = true;
 		}
 
-		hands.update(dbg.labels, found, assoc, bgr.size(), zone ? &*zone : nullptr, r);
+		hands.update(dbg.labels, found, assoc);
+		const FaceZone *zp = zone ? &*zone : nullptr;
+		if (hands.wants_hand()) {
+			candidates.clear();
+			if (config.tracking.init_from_static_skin) {
+				// Skin alone outside the face zone, moving skin inside it.
+				or_outside_zone(motion);
+				cv::bitwise_and(dbg.skin, motion, motion);
+				const cv::Rect *fp = f.face ? &*f.face : nullptr;
+				clusters.find(motion, clusters.min_area(bgr.size(), fp), init_labels,
+					      init_found);
+				for (size_t ci = 0; ci < init_found.size(); ++ci) {
+					const Ellipse &e = init_found[ci].ellipse;
+					const int l = dbg.labels.at<int>(cvRound(e.cy), cvRound(e.cx));
+					bool held = false;
+					for (int h = 0; h < 2; ++h)
+						held |= l > 0 && assoc.cluster[h] >= 0 &&
+							found[assoc.cluster[h]].label == l;
+					if (!held)
+						candidates.push_back(int(ci));
+				}
+				hands.initialise(init_labels, init_found, candidates, bgr.size(), zp);
+			} else {
+				for (size_t ci = 0; ci < found.size(); ++ci)
+					if (!assoc.supported[ci] && int(ci) != assoc.cluster[0] &&
+					    int(ci) != assoc.cluster[1])
+						candidates.push_back(int(ci));
+				hands.initialise(dbg.labels, found, candidates, bgr.size(), zp);
+			}
+		}
+		hands.report(assoc, r);
 		r.clusters = int(found.size());
 		r.face = f.face;
 

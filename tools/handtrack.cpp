@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -65,6 +66,35 @@ int run_command(const std::string &uri, const std::string &preset, const std::st
 	return 0;
 }
 
+// Per frame: each hand's state, estimate, label and error; for finding out
+// where a clip goes wrong.
+void print_trace(const std::string &name, double radius, const ClipRun &run,
+		 const std::vector<LabelRow> &labels)
+{
+	for (size_t f = 0; f < run.results.size() && f < labels.size(); ++f) {
+		std::printf("%s %3zu face=%c", name.c_str(), f,
+			    run.results[f].face_detected_this_frame ? 'D' : (run.results[f].face ? 'h' : '-'));
+		for (Side s : kSides) {
+			const auto &e = run.positions[f][index(s)];
+			const auto &l = labels[f].hand[index(s)];
+			std::printf(" | %c %-8s", side_name(s)[0], state_name(run.results[f].hand(s).state));
+			if (e)
+				std::printf(" est %6.1f %6.1f", e->x, e->y);
+			else
+				std::printf(" est      -      -");
+			if (l)
+				std::printf(" lab %6.1f %6.1f", l->x, l->y);
+			else
+				std::printf(" lab      -      -");
+			if (e && l) {
+				const double d = std::hypot(e->x - l->x, e->y - l->y);
+				std::printf(" d %5.1f%s", d, d <= radius ? " ok" : "   ");
+			}
+		}
+		std::printf("\n");
+	}
+}
+
 struct EvalOptions {
 	std::string mode = "T";
 	std::string preset = "default";
@@ -73,6 +103,7 @@ struct EvalOptions {
 	std::string report;
 	std::string only;
 	std::string debug_dir;
+	bool trace = false;
 };
 
 int eval_command(const EvalOptions &o)
@@ -116,6 +147,8 @@ int eval_command(const EvalOptions &o)
 				     "handtrack: warning: %s decoded %zu frames, labels have %zu\n",
 				     c.name.c_str(), run.positions.size(), labels.size());
 		scores.push_back(score_clip(c.name, c.shoulder_px / 10.0, run.positions, labels));
+		if (o.trace)
+			print_trace(c.name, c.shoulder_px / 10.0, run, labels);
 	}
 	progress.done();
 	const OverallScore overall = score_overall(scores);
@@ -192,6 +225,7 @@ int main(int argc, char **argv)
 	eval->add_option("--report", eo.report, "Write a Markdown report with plots into this directory");
 	eval->add_option("--clip", eo.only, "Evaluate only the clip of this name");
 	eval->add_option("--overlay", eo.debug_dir, "Write overlay PNGs per clip into this directory");
+	eval->add_flag("--trace", eo.trace, "Print every frame's estimates, labels and errors");
 
 	auto *scenes = app.add_subcommand("scenes", "List the synthetic scenes");
 

@@ -20,8 +20,13 @@ struct FaceConfig {
 	int detect_width = 0;           // downscale to this width before detecting; 0 = as is
 	// Frames a face is kept after the cascade last found it (0 = forget at once).
 	int hold_frames = 0;
-	// Between detections, follow the face by template matching (default preset).
-	bool follow_between_detections = false;
+	// Default preset: a detection far from the face already known (more than
+	// this many face widths away, or of a very different size) is taken for
+	// a false hit (often a hand) unless the known face is older than
+	// relocate_after_frames. 0 = accept every detection, as the thesis does.
+	double max_jump_widths = 0.0;
+	int relocate_after_frames = 30;
+	double max_centre_height = 1.0; // a face centre below this fraction of the height is no face
 };
 
 struct SkinConfig {
@@ -93,6 +98,20 @@ struct TrackingConfig {
 	// FaceSides: a cluster holds both hands when its area exceeds this
 	// multiple of the face area while no other candidate exists.
 	double init_split_face_fraction = 0.6;
+	// Default preset: each active hand's previous cluster hull counts as
+	// foreground, every frame (the thesis' repair, made unconditional), so a
+	// hand that stops is kept while static skin elsewhere fades into the
+	// background model.
+	bool keep_previous_hull = false;
+	// Default preset: a hand without a hypothesis is started from skin alone
+	// outside the face zone (plus moving skin inside it), so that a hand that
+	// never moved can be found; tracking itself keeps the foreground rule.
+	bool init_from_static_skin = false;
+	// Initial candidates: centre within this many face widths of the face
+	// centre horizontally, and not above the face centre by more than
+	// init_max_above face heights (0 = no limit).
+	double init_max_side_widths = 0.0;
+	double init_max_above = 0.0;
 };
 
 enum class Preset { Thesis, Default };

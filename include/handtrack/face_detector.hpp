@@ -29,13 +29,15 @@ public:
 
 private:
 	std::optional<cv::Rect> detect(const cv::Mat &grey);
+	bool plausible(const cv::Rect &face) const;
 
 	FaceConfig config_;
 	cv::CascadeClassifier cascade_;
 	std::optional<cv::Rect> last_;
-	cv::Mat last_patch_;
+	std::vector<cv::Rect> faces_;
 	long frame_ = 0;
 	long since_seen_ = 0;
+	int frame_height_ = 0;
 	cv::Mat small_;
 };
 

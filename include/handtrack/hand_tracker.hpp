@@ -26,12 +26,19 @@ public:
 	// The convex hull of the hand's cluster in the previous frame (empty if none).
 	const std::vector<cv::Point> &previous_hull(Side s) const { return hands_[index(s)].hull; }
 
-	// Applies the association; hands left without a cluster may be
-	// re-initialised from clusters that support no hypothesis.
-	// face: the face zone this frame, if a face is known.
+	// Applies the association to the active hands; a hand left without a
+	// cluster for lost_after_frames frames loses its hypothesis.
 	void update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
-		    const Association &a, const cv::Size &frame, const FaceZone *face,
-		    FrameResult &out);
+		    const Association &a);
+	// True when a hand has no hypothesis and should be (re)started.
+	bool wants_hand() const { return !hands_[0].active || !hands_[1].active; }
+	// Starts hands without a hypothesis from the candidate clusters, by the
+	// configured rule. face: the face zone this frame, if a face is known.
+	void initialise(const cv::Mat &labels, const std::vector<Cluster> &clusters,
+			const std::vector<int> &candidates, const cv::Size &frame,
+			const FaceZone *face);
+	// The per-hand estimates after this frame's update and initialise.
+	void report(const Association &a, FrameResult &out) const;
 	void reset();
 
 	// The thesis' initial rule: the cluster nearest the image's bottom-left
