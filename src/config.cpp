@@ -43,6 +43,8 @@ Config Config::defaults()
 	c.tracking.init_from_static_skin = true;
 	c.tracking.init_max_side_widths = 2.5;
 	c.tracking.init_max_above = 0.5;
+	c.tracking.hand_end_of_arm = true;
+	c.tracking.hand_length = 0.8;
 	c.tracking.init = TrackingConfig::Init::FaceSides;
 	c.tracking.ellipse_scale = 2.0;
 	c.tracking.lost_after_frames = 1;

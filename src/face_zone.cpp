@@ -9,6 +9,7 @@ namespace handtrack {
 FaceZone FaceZone::around(const cv::Rect &b, const BackgroundConfig &c)
 {
 	FaceZone z;
+	z.box = b;
 	z.face.cx = b.x + b.width / 2.0;
 	z.face.cy = b.y + b.height / 2.0;
 	z.face.alpha = c.face_zone_width * b.width / 2.0;

@@ -70,6 +70,7 @@ void HandTracker::start(Hand &h, const Ellipse &e, const Cluster &c, const cv::M
 	h.active = true;
 	h.ever = true;
 	h.ellipse = e;
+	h.reported = e;
 	h.prev[0] = {e.cx, e.cy};
 	h.prev[1] = h.prev[0];
 	h.history = 1;
@@ -80,6 +81,7 @@ void HandTracker::start(Hand &h, const Ellipse &e, const Cluster &c, const cv::M
 void HandTracker::take(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels)
 {
 	h.ellipse = e;
+	h.reported = e;
 	h.prev[1] = h.prev[0];
 	h.prev[0] = {e.cx, e.cy};
 	++h.history;
@@ -192,8 +194,58 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 	}
 }
 
+bool HandTracker::hand_end(int i, const Cluster &c, const cv::Mat &labels, const Ellipse &all,
+			   const std::array<std::optional<Ellipse>, 2> &predicted, bool shared,
+			   const FaceZone &face, Ellipse &out) const
+{
+	const double sigma = all.alpha / config_.ellipse_scale;
+	const double length = std::sqrt(12.0) * sigma; // of a uniform bar with this variance
+	const double hand = config_.hand_length * face.box.height;
+	if (length <= 1.2 * hand)
+		return false;
+	const double ct = std::cos(all.theta), st = std::sin(all.theta);
+	// Distal end: +1 along (ct, st) or -1.
+	int distal;
+	if (std::abs(st) > 0.5)
+		distal = st > 0 ? -1 : 1; // the upper end (smaller y)
+	else
+		distal = std::abs(all.cx + ct * length / 2 - face.face.cx) <
+				 std::abs(all.cx - ct * length / 2 - face.face.cx)
+			     ? 1
+			     : -1;
+	std::optional<EllipseDistance> mine, theirs;
+	if (shared && predicted[i] && predicted[1 - i]) {
+		mine.emplace(*predicted[i]);
+		theirs.emplace(*predicted[1 - i]);
+	}
+	// Two passes over the cluster: the extent along the axis, then the pixels
+	// within a hand's length of the distal end.
+	double tmax = -1e300;
+	for (int pass = 0; pass < 2; ++pass) {
+		PixelMoments m;
+		for (int y = c.box.y; y < c.box.y + c.box.height; ++y) {
+			const int *l = labels.ptr<int>(y);
+			for (int x = c.box.x; x < c.box.x + c.box.width; ++x) {
+				if (l[x] != c.label)
+					continue;
+				if (mine && mine->squared(x, y) > theirs->squared(x, y))
+					continue;
+				const double t = distal * ((x - all.cx) * ct + (y - all.cy) * st);
+				if (pass == 0)
+					tmax = std::max(tmax, t);
+				else if (t >= tmax - hand)
+					m.add(x, y);
+			}
+		}
+		if (pass == 1)
+			return m.n >= 1 && ellipse_from_moments(m, config_.ellipse_scale, out);
+	}
+	return false;
+}
+
 void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
-			 const Association &a)
+			 const Association &a, const std::array<std::optional<Ellipse>, 2> &predicted,
+			 const FaceZone *face)
 {
 	for (int i = 0; i < 2; ++i) {
 		Hand &h = hands_[i];
@@ -203,6 +255,11 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 		Ellipse e;
 		if (ci >= 0 && ellipse_from_moments(a.assigned[i], config_.ellipse_scale, e)) {
 			take(h, e, clusters[ci], labels);
+			// The hypothesis keeps the whole cluster part (a steadier
+			// prediction); the reported hand is its distal end.
+			if (config_.hand_end_of_arm && face)
+				hand_end(i, clusters[ci], labels, e, predicted, a.cluster[1 - i] == ci,
+					 *face, h.reported);
 		} else if (++h.missed >= config_.lost_after_frames) {
 			h.active = false;
 			h.history = 0;
@@ -234,7 +291,7 @@ void HandTracker::report(const Association &a, FrameResult &out) const
 		const Hand &h = hands_[i];
 		HandEstimate &est = out.hands[i];
 		est.has_position = h.ever;
-		est.ellipse = h.ellipse;
+		est.ellipse = h.reported;
 		if (!h.active || h.missed > 0) {
 			est.state = HandState::Lost;
 			est.confidence = 0.0;

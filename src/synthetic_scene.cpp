@@ -753,7 +753,7 @@ void SyntheticScene::render_backgrounds()
 		paint_skin(bgr, neck, neck_shade, face_texture);
 		cv::Mat shade(size, CV_32F, cv::Scalar(1.0));
 		for (const double side : {-1.0, 1.0}) {
-			draw_ellipse(shade, to_pixels({kFaceCentre.x + side * 21.0, 99.0}),
+			draw_ellipse(shade, to_pixels({kFaceCentre.x + side * 23.0, 99.0}),
 				cv::Size2d(15.0, 9.5) * px, 0.0, cv::Scalar(0.66));
 			cv::line(shade, fixed_point(to_pixels({320.0 + side * 6.5, 104.0})),
 				fixed_point(to_pixels({320.0 + side * 8.5, 123.0})), cv::Scalar(0.86),
@@ -781,8 +781,8 @@ void SyntheticScene::render_backgrounds()
 		const cv::Scalar brow(34, 38, 52), lid(32, 32, 42), sclera(206, 212, 220);
 		const cv::Scalar iris(48, 58, 78), pupil(18, 18, 20), lips(98, 100, 168);
 		for (const double side : {-1.0, 1.0}) {
-			const cv::Point2d eye = to_pixels({kFaceCentre.x + side * 21.0, 100.0});
-			draw_ellipse(bgr, to_pixels({kFaceCentre.x + side * 21.0, 94.0}),
+			const cv::Point2d eye = to_pixels({kFaceCentre.x + side * 23.0, 100.0});
+			draw_ellipse(bgr, to_pixels({kFaceCentre.x + side * 23.0, 94.0}),
 				cv::Size2d(13.0, 5.0) * px, side * -4.0, brow, std::max(1, cvRound(3.2 * px)),
 				cv::LINE_AA, 195.0, 345.0);
 			draw_ellipse(bgr, eye, cv::Size2d(8.5, 4.2) * px, 0.0, sclera, cv::FILLED, cv::LINE_AA);
@@ -881,7 +881,7 @@ SyntheticScene::FramePlan SyntheticScene::plan(int t) const
 		const cv::Point2d rest(220.0, 322.0);
 		// Slightly to the left of the hidden hand's centre: its thumb points that way.
 		const cv::Point2d cover = left.palm + cv::Point2d(-8.0, -2.0);
-		const double reach = smoothstep((t - 20.0) / 25.0) * (1.0 - smoothstep((t - 75.0) / 25.0));
+		const double reach = smoothstep((t - 20.0) / 25.0) * (1.0 - smoothstep((t - 62.0) / 25.0));
 		right.palm = rest + (cover - rest) * reach;
 		right.scale = 1.0 + 0.5 * reach;
 		const double own = forearm_tilt(right.palm, kRightElbow);
@@ -938,7 +938,7 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 	if (p.ball) {
 		// Behind the person: only where the wall shows.
 		const cv::Point2d centre = to_pixels(*p.ball);
-		const double radius = 19.0 * scale_;
+		const double radius = 24.0 * scale_;
 		const cv::Rect box = cv::Rect(cvFloor(centre.x - radius) - 1, cvFloor(centre.y - radius) - 1,
 			cvCeil(2 * radius) + 3, cvCeil(2 * radius) + 3) & cv::Rect(cv::Point(), size_);
 		for (int y = box.y; y < box.y + box.height; ++y) {

@@ -42,13 +42,15 @@ struct Tracker::Impl {
 	std::optional<FaceZone> zone;
 	std::vector<Cluster> found;
 	Association assoc;
+	std::array<std::optional<Ellipse>, 2> predicted;
 
 	void label_and_associate(const std::optional<cv::Rect> &face_box)
 	{
 		cv::bitwise_and(dbg.skin, dbg.foreground, dbg.fg_skin);
 		const cv::Rect *fp = face_box ? &*face_box : nullptr;
 		clusters.find(dbg.fg_skin, clusters.min_area(dbg.frame.size(), fp), dbg.labels, found);
-		associate(dbg.labels, found, hands.predict(), assoc);
+		predicted = hands.predict();
+		associate(dbg.labels, found, predicted, assoc);
 	}
 
 	FrameResult process(const cv::Mat &input)
@@ -125,8 +127,8 @@ struct Tracker::Impl {
 			r.repaired = true;
 		}
 
-		hands.update(dbg.labels, found, assoc);
 		const FaceZone *zp = zone ? &*zone : nullptr;
+		hands.update(dbg.labels, found, assoc, predicted, zp);
 		if (hands.wants_hand()) {
 			candidates.clear();
 			if (config.tracking.init_from_static_skin) {

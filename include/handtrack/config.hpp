@@ -85,10 +85,12 @@ struct TrackingConfig {
 	// Reject a cluster for a hand if it lies further than this many hand
 	// major axes from the prediction (0 = no gate, as in the thesis).
 	double gate_axes = 0.0;
-	// Where a cluster is elongated (a forearm), keep the part at its far end
-	// from the body (future work 7.3.1).
+	// Where a hand's pixels run longer than a hand (a bare wrist or forearm
+	// in the cluster), keep only a hand's length at the distal end (future
+	// work 7.3.1): the upper end of a steep cluster, the end nearer the body's
+	// midline of a flat one.
 	bool hand_end_of_arm = false;
-	double arm_elongation = 2.5; // alpha / beta above which a cluster is an arm
+	double hand_length = 1.0; // a hand's length, in face-box heights
 	// How a hand without a hypothesis is (re)started. BottomCorners: the
 	// thesis' rule (nearest the image's bottom-left is RIGHT, bottom-right
 	// LEFT). FaceSides: candidates on the image-left of the face centre are

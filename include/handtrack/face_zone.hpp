@@ -12,6 +12,7 @@ namespace handtrack {
 struct FaceZone {
 	Ellipse face; // alpha = half width, beta = half height, theta = 0
 	cv::Rect neck;
+	cv::Rect box; // the face box it was made from
 
 	static FaceZone around(const cv::Rect &face_box, const BackgroundConfig &config);
 	bool contains(double x, double y) const;

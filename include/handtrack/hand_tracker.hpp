@@ -28,8 +28,10 @@ public:
 
 	// Applies the association to the active hands; a hand left without a
 	// cluster for lost_after_frames frames loses its hypothesis.
+	// predicted: what predict() returned for this frame; face: the face zone.
 	void update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
-		    const Association &a);
+		    const Association &a, const std::array<std::optional<Ellipse>, 2> &predicted,
+		    const FaceZone *face);
 	// True when a hand has no hypothesis and should be (re)started.
 	bool wants_hand() const { return !hands_[0].active || !hands_[1].active; }
 	// Starts hands without a hypothesis from the candidate clusters, by the
@@ -52,13 +54,18 @@ public:
 private:
 	struct Hand {
 		bool active = false;
-		Ellipse ellipse;
+		Ellipse ellipse;  // the hypothesis
+		Ellipse reported; // what is reported: the hand end of the hypothesis' pixels
 		cv::Point2d prev[2]; // centres at t-1 and t-2
 		int history = 0;     // centres known (0, 1, 2+)
 		int missed = 0;
 		std::vector<cv::Point> hull;
 		bool ever = false;
 	};
+	// The hand end of the pixels of cluster c that go to hand i.
+	bool hand_end(int i, const Cluster &c, const cv::Mat &labels, const Ellipse &all,
+		      const std::array<std::optional<Ellipse>, 2> &predicted, bool shared,
+		      const FaceZone &face, Ellipse &out) const;
 	void start(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels);
 	// The FaceSides rule; fills ellipses for the hands it starts.
 	void start_by_face_sides(const cv::Mat &labels, const std::vector<Cluster> &clusters,
