@@ -203,6 +203,11 @@ bool HandTracker::hand_end(int i, const Cluster &c, const cv::Mat &labels, const
 	const double hand = config_.hand_length * face.box.height;
 	if (length <= 1.2 * hand)
 		return false;
+	// A cluster that has swallowed the face has the face at its upper end.
+	const cv::Point face_centre(int(face.face.cx), int(face.face.cy));
+	if (c.box.contains(face_centre) &&
+	    labels.at<int>(face_centre.y, face_centre.x) == c.label)
+		return false;
 	const double ct = std::cos(all.theta), st = std::sin(all.theta);
 	// Distal end: +1 along (ct, st) or -1.
 	int distal;
