@@ -29,16 +29,32 @@ int fail(const std::string &message)
 	return 1;
 }
 
-bool make_config(const std::string &preset, Config &config, std::string *error)
+// The preset, then each --set KEY=VALUE over it.
+bool make_config(const std::string &preset, const std::vector<std::string> &sets, Config &config,
+		 std::string *error)
 {
-	return Config::from_preset_name(preset, config, error);
+	if (!Config::from_preset_name(preset, config, error))
+		return false;
+	for (const std::string &kv : sets) {
+		const auto eq = kv.find('=');
+		if (eq == std::string::npos) {
+			if (error)
+				*error = "--set '" + kv + "': expected KEY=VALUE";
+			return false;
+		}
+		if (!config.set(kv.substr(0, eq), kv.substr(eq + 1), error))
+			return false;
+	}
+	return config.validate(error);
 }
+
+std::vector<std::string> g_sets;
 
 int run_command(const std::string &uri, const std::string &preset, const std::string &debug_dir)
 {
 	Config config;
 	std::string error;
-	if (!make_config(preset, config, &error))
+	if (!make_config(preset, g_sets, config, &error))
 		return fail(error);
 	ClipRun run;
 	std::printf("# source %s, preset %s; frame right(x,y,state) left(x,y,state)\n", uri.c_str(),
@@ -114,7 +130,7 @@ int eval_command(const EvalOptions &o)
 			    "with the detection and learning phases");
 	Config config;
 	std::string error;
-	if (!make_config(o.preset, config, &error))
+	if (!make_config(o.preset, g_sets, config, &error))
 		return fail(error);
 	std::vector<ClipEntry> clips;
 	if (!read_clip_list((fs::path(o.clips) / "clips.csv").string(), clips, &error))
@@ -228,12 +244,25 @@ int main(int argc, char **argv)
 	eval->add_flag("--trace", eo.trace, "Print every frame's estimates, labels and errors");
 
 	auto *scenes = app.add_subcommand("scenes", "List the synthetic scenes");
+	std::string config_preset = "default";
+	auto *config = app.add_subcommand("config", "Print every parameter of a preset");
+	config->add_option("--preset", config_preset, "thesis or default")->capture_default_str();
+	for (CLI::App *sub : {run, eval, config})
+		sub->add_option("--set", g_sets, "Override a parameter: KEY=VALUE (repeatable)");
 
 	CLI11_PARSE(app, argc, argv);
 	if (*run)
 		return run_command(run_uri, run_preset, run_debug);
 	if (*eval)
 		return eval_command(eo);
+	if (*config) {
+		Config c;
+		std::string error;
+		if (!make_config(config_preset, g_sets, c, &error))
+			return fail(error);
+		std::printf("%s", c.describe().c_str());
+		return 0;
+	}
 	if (*scenes) {
 		for (const SceneInfo &s : SyntheticScene::scenes())
 			std::printf("%-14s %s\n", s.name.c_str(), s.description.c_str());

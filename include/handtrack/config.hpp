@@ -6,6 +6,7 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace handtrack {
 
@@ -82,9 +83,6 @@ struct TrackingConfig {
 	bool stationary_repair = true;
 	double repair_fraction = 0.5; // repair when inside pixels < fraction x pi alpha beta
 	int lost_after_frames = 1;    // frames with no cluster before a hand is lost
-	// Reject a cluster for a hand if it lies further than this many hand
-	// major axes from the prediction (0 = no gate, as in the thesis).
-	double gate_axes = 0.0;
 	// Where a hand's pixels run longer than a hand (a bare wrist or forearm
 	// in the cluster), keep only a hand's length at the distal end (future
 	// work 7.3.1): the upper end of a steep cluster, the end nearer the body's
@@ -131,6 +129,16 @@ struct Config {
 	static Config defaults();
 	// "thesis" or "default"; false (and *error set) for anything else.
 	static bool from_preset_name(std::string_view name, Config &out, std::string *error);
+
+	// Sets one parameter by its dotted name ("skin.threshold", "face.detect_width",
+	// "background.require"). False with *error naming the key, the value and
+	// what is allowed.
+	bool set(std::string_view key, std::string_view value, std::string *error);
+	// Checks every value's range; false with *error naming the key, its
+	// value and the allowed range.
+	bool validate(std::string *error) const;
+	// Every parameter as "key = value" lines, in declaration order.
+	std::string describe() const;
 };
 
 const char *preset_name(Preset p);
