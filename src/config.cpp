@@ -50,6 +50,7 @@ Config Config::defaults()
 	c.tracking.init_from_static_skin = true;
 	c.tracking.init_max_side_widths = 2.5;
 	c.tracking.init_max_above = 0.5;
+	c.tracking.init_still_weight = 0.25;
 	c.tracking.hand_end_of_arm = true;
 	c.tracking.hand_length = 0.8;
 	c.tracking.init = TrackingConfig::Init::FaceSides;
@@ -251,6 +252,7 @@ const std::vector<Field> &fields()
 		v.push_back(make_field(tr, "init_max_side_widths", &Config::tracking,
 				       &T::init_max_side_widths));
 		v.push_back(make_field(tr, "init_max_above", &Config::tracking, &T::init_max_above));
+		v.push_back(make_field(tr, "init_still_weight", &Config::tracking, &T::init_still_weight));
 		return v;
 	}();
 	return f;
@@ -335,6 +337,7 @@ bool Config::validate(std::string *error) const
 	    {"tracking.init_split_face_fraction", tracking.init_split_face_fraction, 0, 100},
 	    {"tracking.init_max_side_widths", tracking.init_max_side_widths, 0, 100},
 	    {"tracking.init_max_above", tracking.init_max_above, 0, 100},
+	    {"tracking.init_still_weight", tracking.init_still_weight, 0, 1},
 	};
 	for (const Range &r : ranges)
 		if (!(r.value >= r.lo && r.value <= r.hi)) {

@@ -129,7 +129,7 @@ std::array<int, 2> HandTracker::initial_assignment(const std::vector<Cluster> &c
 
 void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 				      const std::vector<int> &candidates, const cv::Size &frame,
-				      const FaceZone *face)
+				      const FaceZone *face, const std::vector<int> *moving)
 {
 	std::vector<int> usable;
 	for (int ci : candidates) {
@@ -172,8 +172,13 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 			return;
 		}
 	}
-	// Otherwise each wanted hand takes the largest usable cluster on its side
-	// of the face.
+	// Otherwise each wanted hand takes the best usable cluster on its side of
+	// the face: moving pixels count fully, still ones at init_still_weight
+	// (hands move; necklines and skin-coloured walls do not).
+	auto score = [&](int ci) {
+		const double m = moving ? (*moving)[ci] : 0.0;
+		return m + config_.init_still_weight * (clusters[ci].area - m);
+	};
 	int used = -1;
 	for (int i = 0; i < 2; ++i) {
 		if (!want[i])
@@ -184,7 +189,7 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 				continue;
 			const bool on_side = i == 0 ? clusters[ci].ellipse.cx < mid
 						    : clusters[ci].ellipse.cx >= mid;
-			if (on_side && (best < 0 || clusters[ci].area > clusters[best].area))
+			if (on_side && (best < 0 || score(ci) > score(best)))
 				best = ci;
 		}
 		if (best >= 0) {
@@ -275,12 +280,12 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 
 void HandTracker::initialise(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 			     const std::vector<int> &candidates, const cv::Size &frame,
-			     const FaceZone *face)
+			     const FaceZone *face, const std::vector<int> *moving)
 {
 	if (!wants_hand())
 		return;
 	if (config_.init == TrackingConfig::Init::FaceSides) {
-		start_by_face_sides(labels, clusters, candidates, frame, face);
+		start_by_face_sides(labels, clusters, candidates, frame, face, moving);
 		return;
 	}
 	const std::array<bool, 2> wanted{!hands_[0].active, !hands_[1].active};

@@ -48,7 +48,10 @@ constexpr double kMaxHandScale = 1.6;
 constexpr int kShift = 4;
 constexpr double kFixedOne = 16.0;
 
-cv::Point fixed_point(cv::Point2d p) { return {cvRound(p.x * kFixedOne), cvRound(p.y * kFixedOne)}; }
+cv::Point fixed_point(cv::Point2d p)
+{
+	return {cvRound(p.x * kFixedOne), cvRound(p.y * kFixedOne)};
+}
 int fixed_length(double v) { return std::max(1, cvRound(v * kFixedOne)); }
 
 double smoothstep(double t)
@@ -242,10 +245,10 @@ HandRaster draw_hand(cv::Point2d palm_px, double tilt, double px, int mirror)
 		const cv::Point2d dir = (direction[j] + direction[j + 1]) * 0.5;
 		const double length = 0.8 * std::min(kFingerLength[j], kFingerLength[j + 1]);
 		cv::line(hand.shade, fixed_point(start), fixed_point(start + dir * (length * px)),
-			cv::Scalar(0.84), std::max(1, cvRound(0.9 * px)), cv::LINE_AA, kShift);
+			cv::Scalar(0.84), std::max(1, cvRound(0.9 * px)), cv::LINE_8, kShift);
 	}
 	draw_ellipse(hand.shade, palm + up * (6.0 * px), {14.0 * px, 9.0 * px}, tilt * 180.0 / kPi,
-		cv::Scalar(0.88), std::max(1, cvRound(1.1 * px)), cv::LINE_AA, 200.0, 320.0);
+		cv::Scalar(0.88), std::max(1, cvRound(1.1 * px)), cv::LINE_8, 200.0, 320.0);
 	cv::Mat distance;
 	cv::distanceTransform(hand.mask, distance, cv::DIST_L2, 3);
 	const double rim = 3.0 * px;
@@ -641,8 +644,8 @@ void SyntheticScene::render_backgrounds()
 				const double design_x = (x - origin_.x) / px;
 				const double stripes = 5.0 * std::cos(2.0 * kPi * design_x / 48.0);
 				const double tone = std::clamp(static_cast<double>(t[x]), -2.5, 2.5);
-				const double blue = 152.0 + 12.0 * std::clamp(static_cast<double>(b[x]), -2.5, 2.5) +
-					4.0 * tone + stripes;
+				const double blotch = std::clamp(static_cast<double>(b[x]), -2.5, 2.5);
+				const double blue = 152.0 + 12.0 * blotch + 4.0 * tone + stripes;
 				out[x] = to_pixel({blue, blue - 10.0 - 3.0 * tone, blue - 27.0 - 3.0 * tone});
 			}
 		}
@@ -661,8 +664,9 @@ void SyntheticScene::render_backgrounds()
 			fixed_point(to_pixels({596, 144}))};
 		cv::fillConvexPoly(background_, hill.data(), 4, cv::Scalar(70, 128, 66), cv::LINE_AA,
 			kShift);
-		cv::circle(background_, fixed_point(to_pixels({520, 70})), fixed_length(9.0 * px),
-			cv::Scalar(160, 230, 235), cv::FILLED, cv::LINE_AA, kShift); // pale sun, not skin
+		// A white cloud: a yellow sun would sit too close to the skin hue.
+		draw_ellipse(background_, to_pixels({522, 68}), cv::Size2d(16.0, 7.0) * px, 0.0,
+			cv::Scalar(238, 238, 234), cv::FILLED, cv::LINE_AA);
 	}
 
 	// The person. Cloth first, then neck and head; every part also goes into the mask.
@@ -757,7 +761,7 @@ void SyntheticScene::render_backgrounds()
 				cv::Size2d(15.0, 9.5) * px, 0.0, cv::Scalar(0.66));
 			cv::line(shade, fixed_point(to_pixels({320.0 + side * 6.5, 104.0})),
 				fixed_point(to_pixels({320.0 + side * 8.5, 123.0})), cv::Scalar(0.86),
-				std::max(1, cvRound(3.0 * px)), cv::LINE_AA, kShift);
+				std::max(1, cvRound(3.0 * px)), cv::LINE_8, kShift);
 		}
 		draw_ellipse(shade, to_pixels({320, 129}), cv::Size2d(10.0, 3.5) * px, 0.0,
 			cv::Scalar(0.78));
@@ -829,7 +833,8 @@ void SyntheticScene::render_backgrounds()
 		cv::Mat shade(size, CV_32F, cv::Scalar(0.9));
 		const cv::Mat ears = ellipse_mask({267, 112}, {6, 11}) | ellipse_mask({373, 112}, {6, 11});
 		paint_skin(bgr, ears, shade, face_texture);
-		const cv::Mat hair = ellipse_mask({320, 104}, {kFaceHalfWidth + 3.0, kFaceHalfHeight + 8.0});
+		const cv::Mat hair =
+			ellipse_mask({320, 104}, {kFaceHalfWidth + 3.0, kFaceHalfHeight + 8.0});
 		paint_hair(bgr, hair);
 		mask |= hair | ears | neck;
 	};
@@ -898,7 +903,8 @@ SyntheticScene::FramePlan SyntheticScene::plan(int t) const
 			const double tau = t - 60.0;
 			const double start = smoothstep(tau / 20.0);
 			const double w = 2.0 * kPi * tau / 50.0;
-			right.palm = {215.0 + start * 30.0 * std::sin(w), 325.0 + start * 20.0 * (1.0 - std::cos(w))};
+			right.palm = {215.0 + start * 30.0 * std::sin(w),
+				325.0 + start * 20.0 * (1.0 - std::cos(w))};
 		}
 		break;
 	case Kind::Rwth:
@@ -913,7 +919,8 @@ SyntheticScene::FramePlan SyntheticScene::plan(int t) const
 	if (kind_ == Kind::Illumination)
 		p.gain = 1.0 + 0.2 * std::sin(2.0 * kPi * t / frames_);
 	if (kind_ == Kind::FaceTurn && t >= kTurnStart && t < kTurnEnd) {
-		const bool profile = t < kTurnStart + kTurnProfileFrames || t >= kTurnEnd - kTurnProfileFrames;
+		const bool profile =
+			t < kTurnStart + kTurnProfileFrames || t >= kTurnEnd - kTurnProfileFrames;
 		p.view = profile ? HeadView::Profile : HeadView::Back;
 	}
 	if (kind_ == Kind::Distractor) {
@@ -939,8 +946,9 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 		// Behind the person: only where the wall shows.
 		const cv::Point2d centre = to_pixels(*p.ball);
 		const double radius = 24.0 * scale_;
-		const cv::Rect box = cv::Rect(cvFloor(centre.x - radius) - 1, cvFloor(centre.y - radius) - 1,
-			cvCeil(2 * radius) + 3, cvCeil(2 * radius) + 3) & cv::Rect(cv::Point(), size_);
+		const cv::Rect box = cv::Rect(cvFloor(centre.x - radius) - 1,
+			cvFloor(centre.y - radius) - 1, cvCeil(2 * radius) + 3, cvCeil(2 * radius) + 3) &
+			cv::Rect(cv::Point(), size_);
 		for (int y = box.y; y < box.y + box.height; ++y) {
 			const uchar *person = person_mask_.ptr<uchar>(y);
 			cv::Vec3b *out = bgr.ptr<cv::Vec3b>(y);
@@ -965,7 +973,8 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 	const int back = 1 - p.front;
 	for (const int h : {back, p.front}) {
 		const HandPose &pose = p.hands[h];
-		const double px = scale_ * pose.scale;
+		// The texture tile is only big enough for hands up to kMaxHandScale.
+		const double px = scale_ * std::min(pose.scale, kMaxHandScale);
 		hands[h] = draw_hand(to_pixels(pose.palm), pose.tilt, px, h == 0 ? 1 : -1);
 		sleeves[h] = draw_sleeve(bgr, elbows[h], hands[h], px, 21 + h);
 		paint_hand(bgr, hands[h], skin_texture_, h == 1);
@@ -974,8 +983,9 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 
 	truth = SceneTruth{};
 	truth.face_frontal = p.view == HeadView::Frontal;
-	const cv::Point2d face_tl = to_pixels(kFaceCentre - cv::Point2d(kFaceHalfWidth, kFaceHalfHeight));
-	const cv::Point2d face_br = to_pixels(kFaceCentre + cv::Point2d(kFaceHalfWidth, kFaceHalfHeight));
+	const cv::Point2d face_half(kFaceHalfWidth, kFaceHalfHeight);
+	const cv::Point2d face_tl = to_pixels(kFaceCentre - face_half);
+	const cv::Point2d face_br = to_pixels(kFaceCentre + face_half);
 	truth.face = cv::Rect(cv::Point(cvRound(face_tl.x), cvRound(face_tl.y)),
 		cv::Point(cvRound(face_br.x), cvRound(face_br.y)));
 	for (const int h : {0, 1}) {

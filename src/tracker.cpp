@@ -30,7 +30,22 @@ struct Tracker::Impl {
 	TrackerDebug dbg;
 	cv::Mat grey, hsv, repair_mask, zone_mask, motion, init_labels;
 	std::vector<Cluster> init_found;
-	std::vector<int> candidates;
+	std::vector<int> candidates, moving;
+	cv::Mat raw_foreground;
+
+	// Per cluster, its pixels that MOG2 calls foreground.
+	void count_moving(const cv::Mat &labels, const std::vector<Cluster> &cs,
+			  std::vector<int> &out) const
+	{
+		out.assign(cs.size(), 0);
+		for (int y = 0; y < labels.rows; ++y) {
+			const int *l = labels.ptr<int>(y);
+			const uchar *f = raw_foreground.ptr<uchar>(y);
+			for (int x = 0; x < labels.cols; ++x)
+				if (l[x] && f[x])
+					++out[l[x] - 1];
+		}
+	}
 
 	// mask |= NOT face zone: outside the zone, skin alone counts.
 	void or_outside_zone(cv::Mat &mask)
@@ -87,8 +102,10 @@ struct Tracker::Impl {
 			if (zone)
 				zone->draw(zone_mask);
 		}
-		if (config.tracking.init_from_static_skin)
+		if (config.tracking.init_from_static_skin) {
 			dbg.foreground.copyTo(motion);
+			dbg.foreground.copyTo(raw_foreground);
+		}
 
 		if (config.tracking.keep_previous_hull) {
 			repair_mask.create(bgr.size(), CV_8U);
@@ -138,6 +155,7 @@ struct Tracker::Impl {
 				const cv::Rect *fp = f.face ? &*f.face : nullptr;
 				clusters.find(motion, clusters.min_area(bgr.size(), fp), init_labels,
 					      init_found);
+				count_moving(init_labels, init_found, moving);
 				for (size_t ci = 0; ci < init_found.size(); ++ci) {
 					const Ellipse &e = init_found[ci].ellipse;
 					const int l = dbg.labels.at<int>(cvRound(e.cy), cvRound(e.cx));
@@ -148,7 +166,8 @@ struct Tracker::Impl {
 					if (!held)
 						candidates.push_back(int(ci));
 				}
-				hands.initialise(init_labels, init_found, candidates, bgr.size(), zp);
+				hands.initialise(init_labels, init_found, candidates, bgr.size(), zp,
+						 &moving);
 			} else {
 				for (size_t ci = 0; ci < found.size(); ++ci)
 					if (!assoc.supported[ci] && int(ci) != assoc.cluster[0] &&

@@ -112,6 +112,9 @@ struct TrackingConfig {
 	// init_max_above face heights (0 = no limit).
 	double init_max_side_widths = 0.0;
 	double init_max_above = 0.0;
+	// FaceSides: weight of a still pixel against a moving one when choosing
+	// among candidates (1 = by area alone).
+	double init_still_weight = 1.0;
 };
 
 enum class Preset { Thesis, Default };

@@ -36,9 +36,10 @@ public:
 	bool wants_hand() const { return !hands_[0].active || !hands_[1].active; }
 	// Starts hands without a hypothesis from the candidate clusters, by the
 	// configured rule. face: the face zone this frame, if a face is known.
+	// moving: per cluster, its pixels in the raw foreground (may be null).
 	void initialise(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 			const std::vector<int> &candidates, const cv::Size &frame,
-			const FaceZone *face);
+			const FaceZone *face, const std::vector<int> *moving = nullptr);
 	// The per-hand estimates after this frame's update and initialise.
 	void report(const Association &a, FrameResult &out) const;
 	void reset();
@@ -70,7 +71,7 @@ private:
 	// The FaceSides rule; fills ellipses for the hands it starts.
 	void start_by_face_sides(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 				 const std::vector<int> &candidates, const cv::Size &frame,
-				 const FaceZone *face);
+				 const FaceZone *face, const std::vector<int> *moving);
 	void take(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels);
 	static void cluster_hull(const Cluster &c, const cv::Mat &labels, std::vector<cv::Point> &hull,
 				 std::vector<cv::Point> &scratch);

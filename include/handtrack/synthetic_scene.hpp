@@ -35,7 +35,10 @@ struct SceneInfo {
 
 class SyntheticScene {
 public:
-	// The scenes this renderer knows.
+	// The scenes this renderer knows. The "rwth" entry says where its trajectory comes from
+	// ($HANDTRACK_DATA, else ../shared/data from the working directory, else the source tree
+	// when HANDTRACK_SOURCE_DIR is defined) or that the file was absent and a built-in
+	// fallback is used; it is decided at the first call.
 	static const std::vector<SceneInfo> &scenes();
 	// False (with *error listing the valid names) for an unknown scene.
 	static bool exists(std::string_view name, std::string *error);
@@ -50,7 +53,8 @@ public:
 	double fps() const { return 30.0; }
 
 	// Renders frame index into bgr (CV_8UC3, size()) and fills truth.
-	// Deterministic: the same index always gives the same pixels.
+	// Deterministic: the same index always gives the same pixels, in any order, from any
+	// instance. Throws std::out_of_range unless 0 <= index < frame_count().
 	void render(int index, cv::Mat &bgr, SceneTruth &truth) const;
 
 private:
