@@ -51,6 +51,7 @@ Config Config::defaults()
 	c.tracking.init_max_side_widths = 2.5;
 	c.tracking.init_max_above = 0.5;
 	c.tracking.init_still_weight = 0.25;
+	c.tracking.keep_ellipse_scale = 1.0;
 	c.tracking.hand_end_of_arm = true;
 	c.tracking.hand_length = 0.8;
 	c.tracking.init = TrackingConfig::Init::FaceSides;
@@ -247,6 +248,7 @@ const std::vector<Field> &fields()
 		v.push_back(make_field(tr, "init_split_face_fraction", &Config::tracking,
 				       &T::init_split_face_fraction));
 		v.push_back(make_field(tr, "keep_previous_hull", &Config::tracking, &T::keep_previous_hull));
+		v.push_back(make_field(tr, "keep_ellipse_scale", &Config::tracking, &T::keep_ellipse_scale));
 		v.push_back(make_field(tr, "init_from_static_skin", &Config::tracking,
 				       &T::init_from_static_skin));
 		v.push_back(make_field(tr, "init_max_side_widths", &Config::tracking,
@@ -337,6 +339,7 @@ bool Config::validate(std::string *error) const
 	    {"tracking.init_split_face_fraction", tracking.init_split_face_fraction, 0, 100},
 	    {"tracking.init_max_side_widths", tracking.init_max_side_widths, 0, 100},
 	    {"tracking.init_max_above", tracking.init_max_above, 0, 100},
+	    {"tracking.keep_ellipse_scale", tracking.keep_ellipse_scale, 0, 10},
 	    {"tracking.init_still_weight", tracking.init_still_weight, 0, 1},
 	};
 	for (const Range &r : ranges)

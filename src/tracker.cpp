@@ -110,10 +110,22 @@ struct Tracker::Impl {
 		if (config.tracking.keep_previous_hull) {
 			repair_mask.create(bgr.size(), CV_8U);
 			repair_mask.setTo(0);
-			for (Side s : kSides)
+			const auto pred = hands.predict();
+			for (Side s : kSides) {
 				if (!hands.previous_hull(s).empty())
 					cv::fillConvexPoly(repair_mask, hands.previous_hull(s),
 							   cv::Scalar(255));
+				// The hull alone shrinks as MOG2 absorbs a still hand's
+				// edges; the predicted ellipse, enlarged, keeps them.
+				if (pred[index(s)] && config.tracking.keep_ellipse_scale > 0) {
+					const Ellipse &e = *pred[index(s)];
+					const double k = config.tracking.keep_ellipse_scale;
+					cv::ellipse(repair_mask, cv::Point2d(e.cx, e.cy),
+						    cv::Size2d(k * e.alpha, k * e.beta),
+						    e.theta * 180.0 / M_PI, 0, 360, cv::Scalar(255),
+						    cv::FILLED);
+				}
+			}
 			// Not in the face zone: there the kept hull would lock the
 			// hand onto the face once it passes over it.
 			repair_mask.setTo(0, zone_mask);

@@ -103,6 +103,9 @@ struct TrackingConfig {
 	// hand that stops is kept while static skin elsewhere fades into the
 	// background model.
 	bool keep_previous_hull = false;
+	// With keep_previous_hull: the predicted ellipse, its axes times this,
+	// is kept as foreground too (0 = the hull alone).
+	double keep_ellipse_scale = 0.0;
 	// Default preset: a hand without a hypothesis is started from skin alone
 	// outside the face zone (plus moving skin inside it), so that a hand that
 	// never moved can be found; tracking itself keeps the foreground rule.
