@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 
 namespace handtrack {
 
@@ -30,7 +31,8 @@ int ClusterFinder::min_area(const cv::Size &frame, const cv::Rect *face) const
 		a = config_.min_area_face_fraction * face->area();
 	else
 		a = config_.min_area_frame_fraction * frame.area();
-	return std::max(config_.noise_min_area, int(a));
+	// Round up: a component smaller than the fraction must go, even by a fraction of a pixel.
+	return std::max(config_.noise_min_area, int(std::ceil(a)));
 }
 
 void ClusterFinder::find(const cv::Mat &mask, int min_area, cv::Mat &labels,

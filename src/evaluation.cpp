@@ -99,16 +99,28 @@ bool read_clip_list(const std::string &path, std::vector<ClipEntry> &out, std::s
 					 f[col["shoulder_px"]] + "'";
 			return false;
 		}
-		auto opt_int = [&](const char *name, int &dst) {
-			double v;
-			if (col.count(name) && parse_number(f[col[name]], v))
-				dst = int(v);
+		// Optional numeric columns: absent is fine, present must parse.
+		bool ok = true;
+		auto optional = [&](const char *name, double &dst) {
+			if (!ok || !col.count(name))
+				return;
+			if (!parse_number(f[col[name]], dst) || dst < 0) {
+				if (error)
+					*error = where(path, n, name) + ": expected a number, got '" +
+						 f[col[name]] + "'";
+				ok = false;
+			}
 		};
-		opt_int("width", e.width);
-		opt_int("height", e.height);
-		opt_int("frames", e.frames);
-		if (col.count("fps"))
-			parse_number(f[col["fps"]], e.fps);
+		double w = 0, h = 0, frames = 0;
+		optional("width", w);
+		optional("height", h);
+		optional("frames", frames);
+		optional("fps", e.fps);
+		if (!ok)
+			return false;
+		e.width = int(w);
+		e.height = int(h);
+		e.frames = int(frames);
 		if (col.count("notes"))
 			e.notes = f[col["notes"]];
 		out.push_back(std::move(e));
@@ -159,12 +171,13 @@ bool read_labels(const std::string &path, std::vector<LabelRow> &out, std::strin
 			const int b = 1 + 3 * h;
 			if (f[b + 2] == "1") {
 				double x, y;
-				if (!parse_number(f[b], x) || !parse_number(f[b + 1], y)) {
-					if (error)
-						*error = where(path, n, kColumns[b]) +
-							 ": visible hand without a position";
-					return false;
-				}
+				for (int k = 0; k < 2; ++k)
+					if (!parse_number(f[b + k], k ? y : x)) {
+						if (error)
+							*error = where(path, n, kColumns[b + k]) +
+								 ": visible hand without a position";
+						return false;
+					}
 				row.hand[h] = cv::Point2d(x, y);
 			} else if (f[b + 2] != "0") {
 				if (error)

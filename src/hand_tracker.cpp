@@ -264,6 +264,21 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 		const int ci = a.cluster[i];
 		Ellipse e;
 		if (ci >= 0 && ellipse_from_moments(a.assigned[i], config_.ellipse_scale, e)) {
+			const bool merged = hands_[1 - i].active && a.cluster[1 - i] == ci;
+			if (merged && config_.merge_momentum > 0 && predicted[i]) {
+				// In a merged cluster the assigned pixels pull both hands to
+				// its centre and their velocities cancel; trust the motion
+				// from before the merge instead, and keep the hand's shape.
+				const double k = config_.merge_momentum;
+				const cv::Rect &b = clusters[ci].box;
+				e.cx = std::clamp(k * predicted[i]->cx + (1 - k) * e.cx, double(b.x),
+						  double(b.x + b.width - 1));
+				e.cy = std::clamp(k * predicted[i]->cy + (1 - k) * e.cy, double(b.y),
+						  double(b.y + b.height - 1));
+				e.alpha = h.ellipse.alpha;
+				e.beta = h.ellipse.beta;
+				e.theta = h.ellipse.theta;
+			}
 			take(h, e, clusters[ci], labels);
 			// The hypothesis keeps the whole cluster part (a steadier
 			// prediction); the reported hand is its distal end.

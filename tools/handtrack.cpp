@@ -111,6 +111,63 @@ void print_trace(const std::string &name, double radius, const ClipRun &run,
 	}
 }
 
+// Scores every synthetic scene against its exact truth: lambda within
+// radius px, the worst error while a hand is visible, identity swaps.
+int scenes_eval_command(const std::string &preset, double radius, const std::string &json_path)
+{
+	Config config;
+	std::string error;
+	if (!make_config(preset, g_sets, config, &error))
+		return fail(error);
+	std::printf("synthetic scenes, preset %s, radius %.1f px\n", preset.c_str(), radius);
+	std::printf("%-14s %6s %14s %14s %9s %9s %6s\n", "scene", "frames", "right", "left",
+		    "max_r_px", "max_l_px", "swaps");
+	nlohmann::json j = nlohmann::json::array();
+	Progress progress(stderr_is_terminal());
+	for (const SceneInfo &scene : SyntheticScene::scenes()) {
+		ClipRun run;
+		if (!run_source(config, "synthetic:" + scene.name, run, &error,
+				[&](long f, long total) {
+					progress.update(scene.name + " frame " + std::to_string(f) + "/" +
+							std::to_string(total));
+				}))
+			return fail(error);
+		std::vector<LabelRow> labels(run.truth.size());
+		for (size_t f = 0; f < run.truth.size(); ++f) {
+			if (run.truth[f].right.visible)
+				labels[f].hand[0] = run.truth[f].right.centre;
+			if (run.truth[f].left.visible)
+				labels[f].hand[1] = run.truth[f].left.centre;
+		}
+		const ClipScore s = score_clip(scene.name, radius, run.positions, labels);
+		double worst[2] = {0, 0};
+		for (size_t f = 0; f < labels.size(); ++f)
+			for (int h = 0; h < 2; ++h)
+				if (labels[f].hand[h]) {
+					const auto &e = run.positions[f][h];
+					const double d = e ? std::hypot(e->x - labels[f].hand[h]->x,
+									e->y - labels[f].hand[h]->y)
+							   : 1e9;
+					worst[h] = std::max(worst[h], d);
+				}
+		progress.done();
+		std::printf("%-14s %6d %8.3f (%3d) %8.3f (%3d) %9.1f %9.1f %6d\n", scene.name.c_str(),
+			    s.frames, s.hands[0].lambda(), s.hands[0].evaluated, s.hands[1].lambda(),
+			    s.hands[1].evaluated, worst[0], worst[1], s.swaps);
+		j.push_back({{"name", scene.name},
+			     {"frames", s.frames},
+			     {"right", {{"lambda", s.hands[0].lambda()}, {"max_error_px", worst[0]}}},
+			     {"left", {{"lambda", s.hands[1].lambda()}, {"max_error_px", worst[1]}}},
+			     {"swaps", s.swaps}});
+	}
+	if (!json_path.empty()) {
+		std::ofstream f(json_path);
+		if (!(f << nlohmann::json{{"scenes", j}}.dump(2) << "\n"))
+			return fail("cannot write --json file '" + json_path + "'");
+	}
+	return 0;
+}
+
 struct EvalOptions {
 	std::string mode = "T";
 	std::string preset = "default";
@@ -243,11 +300,18 @@ int main(int argc, char **argv)
 	eval->add_option("--overlay", eo.debug_dir, "Write overlay PNGs per clip into this directory");
 	eval->add_flag("--trace", eo.trace, "Print every frame's estimates, labels and errors");
 
-	auto *scenes = app.add_subcommand("scenes", "List the synthetic scenes");
+	auto *scenes = app.add_subcommand("scenes", "List the synthetic scenes, or score the tracker on them");
+	bool scenes_score = false;
+	std::string scenes_preset = "default", scenes_json;
+	double scenes_radius = 10.0;
+	scenes->add_flag("--score", scenes_score, "Track every scene and score it against its exact truth");
+	scenes->add_option("--preset", scenes_preset, "thesis or default")->capture_default_str();
+	scenes->add_option("--radius", scenes_radius, "Correct within this many pixels")->capture_default_str();
+	scenes->add_option("--json", scenes_json, "Write the scores as JSON to this file");
 	std::string config_preset = "default";
 	auto *config = app.add_subcommand("config", "Print every parameter of a preset");
 	config->add_option("--preset", config_preset, "thesis or default")->capture_default_str();
-	for (CLI::App *sub : {run, eval, config})
+	for (CLI::App *sub : {run, eval, config, scenes})
 		sub->add_option("--set", g_sets, "Override a parameter: KEY=VALUE (repeatable)");
 
 	CLI11_PARSE(app, argc, argv);
@@ -263,6 +327,8 @@ int main(int argc, char **argv)
 		std::printf("%s", c.describe().c_str());
 		return 0;
 	}
+	if (*scenes && scenes_score)
+		return scenes_eval_command(scenes_preset, scenes_radius, scenes_json);
 	if (*scenes) {
 		for (const SceneInfo &s : SyntheticScene::scenes())
 			std::printf("%-14s %s\n", s.name.c_str(), s.description.c_str());

@@ -80,6 +80,10 @@ struct TrackingConfig {
 	double ellipse_scale = 1.0; // ellipse axes = scale x sqrt(eigenvalue)
 	bool predict = true;        // C(t) = 2 C(t-1) - C(t-2)
 	double velocity_damping = 1.0; // 1 = the thesis' constant velocity
+	// While both hands share one cluster, each centre is this blend of its
+	// prediction and its assigned pixels' mean, and its shape is held
+	// (0 = the thesis: the assigned pixels alone).
+	double merge_momentum = 0.0;
 	bool stationary_repair = true;
 	double repair_fraction = 0.5; // repair when inside pixels < fraction x pi alpha beta
 	int lost_after_frames = 1;    // frames with no cluster before a hand is lost
