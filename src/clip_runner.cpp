@@ -74,6 +74,11 @@ bool run_source(const Config &config, const std::string &uri, ClipRun &out, std:
 			char name[32];
 			std::snprintf(name, sizeof name, "/%04ld.png", long(r.frame));
 			cv::imwrite(debug_dir + name, overlay);
+			// The raw stage outputs beside the overlay, at processing size.
+			std::snprintf(name, sizeof name, "/%04ld_skin.png", long(r.frame));
+			cv::imwrite(debug_dir + name, tracker->debug().skin_prob);
+			std::snprintf(name, sizeof name, "/%04ld_fg.png", long(r.frame));
+			cv::imwrite(debug_dir + name, tracker->debug().foreground);
 		}
 		out.positions.push_back(p);
 		out.results.push_back(r);

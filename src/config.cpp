@@ -53,6 +53,7 @@ Config Config::defaults()
 	c.tracking.init_still_weight = 0.25;
 	c.tracking.keep_ellipse_scale = 1.0;
 	c.tracking.merge_momentum = 0.5;
+	c.tracking.init_split_midline_widths = 0.5;
 	c.tracking.hand_end_of_arm = true;
 	c.tracking.hand_length = 0.8;
 	c.tracking.init = TrackingConfig::Init::FaceSides;
@@ -215,6 +216,7 @@ const std::vector<Field> &fields()
 		v.push_back(make_field(sk, "min_value", &Config::skin, &SkinConfig::min_value));
 		v.push_back(make_field(sk, "min_saturation", &Config::skin, &SkinConfig::min_saturation));
 		v.push_back(make_field(sk, "model_update_rate", &Config::skin, &SkinConfig::model_update_rate));
+		v.push_back(make_field(sk, "probability_blur", &Config::skin, &SkinConfig::probability_blur));
 		v.push_back(make_field(bg, "enabled", &Config::background, &B::enabled));
 		v.push_back(make_field(bg, "history", &Config::background, &B::history));
 		v.push_back(make_field(bg, "var_threshold", &Config::background, &B::var_threshold));
@@ -244,11 +246,17 @@ const std::vector<Field> &fields()
 		v.push_back(make_field(tr, "lost_after_frames", &Config::tracking, &T::lost_after_frames));
 		v.push_back(make_field(tr, "hand_end_of_arm", &Config::tracking, &T::hand_end_of_arm));
 		v.push_back(make_field(tr, "hand_length", &Config::tracking, &T::hand_length));
+		v.push_back(make_field(tr, "hand_end_motion_pixels", &Config::tracking,
+				       &T::hand_end_motion_pixels));
+		v.push_back(make_field(tr, "hand_end_motion_ratio", &Config::tracking,
+				       &T::hand_end_motion_ratio));
 		v.push_back(make_enum(tr, "init", &Config::tracking, &T::init,
 				      {{"bottom_corners", T::Init::BottomCorners},
 				       {"face_sides", T::Init::FaceSides}}));
 		v.push_back(make_field(tr, "init_split_face_fraction", &Config::tracking,
 				       &T::init_split_face_fraction));
+		v.push_back(make_field(tr, "init_split_midline_widths", &Config::tracking,
+				       &T::init_split_midline_widths));
 		v.push_back(make_field(tr, "keep_previous_hull", &Config::tracking, &T::keep_previous_hull));
 		v.push_back(make_field(tr, "keep_ellipse_scale", &Config::tracking, &T::keep_ellipse_scale));
 		v.push_back(make_field(tr, "init_from_static_skin", &Config::tracking,
@@ -320,6 +328,7 @@ bool Config::validate(std::string *error) const
 	    {"skin.min_value", double(skin.min_value), 0, 255},
 	    {"skin.min_saturation", double(skin.min_saturation), 0, 255},
 	    {"skin.model_update_rate", skin.model_update_rate, 0.001, 1},
+	    {"skin.probability_blur", double(skin.probability_blur), 0, 20},
 	    {"background.history", double(background.history), 1, 1e6},
 	    {"background.var_threshold", background.var_threshold, 0.01, 1e4},
 	    {"background.update_every", double(background.update_every), 1, 1e6},
@@ -339,7 +348,10 @@ bool Config::validate(std::string *error) const
 	    {"tracking.repair_fraction", tracking.repair_fraction, 0, 1e9},
 	    {"tracking.lost_after_frames", double(tracking.lost_after_frames), 1, 1e6},
 	    {"tracking.hand_length", tracking.hand_length, 0.1, 10},
+	    {"tracking.hand_end_motion_pixels", double(tracking.hand_end_motion_pixels), 0, 1e7},
+	    {"tracking.hand_end_motion_ratio", tracking.hand_end_motion_ratio, 1, 1e3},
 	    {"tracking.init_split_face_fraction", tracking.init_split_face_fraction, 0, 100},
+	    {"tracking.init_split_midline_widths", tracking.init_split_midline_widths, 0, 100},
 	    {"tracking.init_max_side_widths", tracking.init_max_side_widths, 0, 100},
 	    {"tracking.init_max_above", tracking.init_max_above, 0, 100},
 	    {"tracking.keep_ellipse_scale", tracking.keep_ellipse_scale, 0, 10},

@@ -153,8 +153,10 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 
 	if (want[0] && want[1] && usable.size() == 1 && face) {
 		const Cluster &c = clusters[usable[0]];
-		const double face_area = 4.0 * face->face.alpha * face->face.beta;
-		if (c.area > config_.init_split_face_fraction * face_area) {
+		const double face_area = face->box.area();
+		const bool central = std::abs(c.ellipse.cx - face->face.cx) <
+				     config_.init_split_midline_widths * face->box.width;
+		if (c.area > config_.init_split_face_fraction * face_area || central) {
 			// Both hands in one cluster (clasped, touching): split it at its
 			// centre; the image-left half is the RIGHT hand.
 			PixelMoments half[2];
@@ -201,7 +203,7 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 
 bool HandTracker::hand_end(int i, const Cluster &c, const cv::Mat &labels, const Ellipse &all,
 			   const std::array<std::optional<Ellipse>, 2> &predicted, bool shared,
-			   const FaceZone &face, Ellipse &out) const
+			   const FaceZone &face, const cv::Mat *motion, Ellipse &out) const
 {
 	const double sigma = all.alpha / config_.ellipse_scale;
 	const double length = std::sqrt(12.0) * sigma; // of a uniform bar with this variance
@@ -214,48 +216,59 @@ bool HandTracker::hand_end(int i, const Cluster &c, const cv::Mat &labels, const
 	    labels.at<int>(face_centre.y, face_centre.x) == c.label)
 		return false;
 	const double ct = std::cos(all.theta), st = std::sin(all.theta);
-	// Distal end: +1 along (ct, st) or -1.
-	int distal;
-	if (std::abs(st) > 0.5)
-		distal = st > 0 ? -1 : 1; // the upper end (smaller y)
-	else
-		distal = std::abs(all.cx + ct * length / 2 - face.face.cx) <
-				 std::abs(all.cx - ct * length / 2 - face.face.cx)
-			     ? 1
-			     : -1;
 	std::optional<EllipseDistance> mine, theirs;
 	if (shared && predicted[i] && predicted[1 - i]) {
 		mine.emplace(*predicted[i]);
 		theirs.emplace(*predicted[1 - i]);
 	}
-	// Two passes over the cluster: the extent along the axis, then the pixels
-	// within a hand's length of the distal end.
-	double tmax = -1e300;
+	// Pass 0 finds the extent along the major axis; pass 1 gathers the
+	// pixels within a hand's length of either end, and how many of them move.
+	double tmin = 1e300, tmax = -1e300;
+	PixelMoments end[2]; // [0]: the -axis end, [1]: the +axis end
+	int moving[2] = {0, 0};
 	for (int pass = 0; pass < 2; ++pass) {
-		PixelMoments m;
 		for (int y = c.box.y; y < c.box.y + c.box.height; ++y) {
 			const int *l = labels.ptr<int>(y);
+			const uchar *f = motion ? motion->ptr<uchar>(y) : nullptr;
 			for (int x = c.box.x; x < c.box.x + c.box.width; ++x) {
 				if (l[x] != c.label)
 					continue;
 				if (mine && mine->squared(x, y) > theirs->squared(x, y))
 					continue;
-				const double t = distal * ((x - all.cx) * ct + (y - all.cy) * st);
-				if (pass == 0)
+				const double t = (x - all.cx) * ct + (y - all.cy) * st;
+				if (pass == 0) {
+					tmin = std::min(tmin, t);
 					tmax = std::max(tmax, t);
-				else if (t >= tmax - hand)
-					m.add(x, y);
+					continue;
+				}
+				for (int e = 0; e < 2; ++e)
+					if (e ? t >= tmax - hand : t <= tmin + hand) {
+						end[e].add(x, y);
+						moving[e] += f && f[x];
+					}
 			}
 		}
-		if (pass == 1)
-			return m.n >= 1 && ellipse_from_moments(m, config_.ellipse_scale, out);
 	}
-	return false;
+	// The distal end is the one that moves: hands move, elbows hardly do.
+	// When neither clearly moves: the upper end of a steep cluster, the end
+	// nearer the body's midline of a flat one.
+	int distal;
+	const double lo = std::min(moving[0], moving[1]), hi = std::max(moving[0], moving[1]);
+	if (motion && hi >= config_.hand_end_motion_pixels && hi > config_.hand_end_motion_ratio * lo)
+		distal = moving[1] > moving[0] ? 1 : 0;
+	else if (std::abs(st) > 0.5)
+		distal = st > 0 ? 0 : 1; // smaller y
+	else
+		distal = std::abs(all.cx + ct * tmax - face.face.cx) <
+				 std::abs(all.cx + ct * tmin - face.face.cx)
+			     ? 1
+			     : 0;
+	return end[distal].n >= 1 && ellipse_from_moments(end[distal], config_.ellipse_scale, out);
 }
 
 void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 			 const Association &a, const std::array<std::optional<Ellipse>, 2> &predicted,
-			 const FaceZone *face)
+			 const FaceZone *face, const cv::Mat *motion)
 {
 	for (int i = 0; i < 2; ++i) {
 		Hand &h = hands_[i];
@@ -284,7 +297,7 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 			// prediction); the reported hand is its distal end.
 			if (config_.hand_end_of_arm && face)
 				hand_end(i, clusters[ci], labels, e, predicted, a.cluster[1 - i] == ci,
-					 *face, h.reported);
+					 *face, motion, h.reported);
 		} else if (++h.missed >= config_.lost_after_frames) {
 			h.active = false;
 			h.history = 0;

@@ -142,6 +142,13 @@ void SkinModel::segment(const cv::Mat &hsv, cv::Mat &prob, cv::Mat &mask) const
 			m[x] = v > thr ? 255 : 0;
 		}
 	}
+	if (config_.probability_blur > 0) {
+		// A sparse histogram makes the map speckled; smoothing it before
+		// the threshold lets a hand's pixels vote for their neighbours.
+		const int k = 2 * config_.probability_blur + 1;
+		cv::GaussianBlur(prob, prob, cv::Size(k, k), 0);
+		cv::threshold(prob, mask, thr, 255, cv::THRESH_BINARY);
+	}
 }
 
 } // namespace handtrack

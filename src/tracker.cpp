@@ -102,10 +102,10 @@ struct Tracker::Impl {
 			if (zone)
 				zone->draw(zone_mask);
 		}
-		if (config.tracking.init_from_static_skin) {
+		if (config.tracking.init_from_static_skin)
 			dbg.foreground.copyTo(motion);
+		if (config.tracking.init_from_static_skin || config.tracking.hand_end_of_arm)
 			dbg.foreground.copyTo(raw_foreground);
-		}
 
 		if (config.tracking.keep_previous_hull) {
 			repair_mask.create(bgr.size(), CV_8U);
@@ -157,7 +157,8 @@ struct Tracker::Impl {
 		}
 
 		const FaceZone *zp = zone ? &*zone : nullptr;
-		hands.update(dbg.labels, found, assoc, predicted, zp);
+		hands.update(dbg.labels, found, assoc, predicted, zp,
+			     raw_foreground.empty() ? nullptr : &raw_foreground);
 		if (hands.wants_hand()) {
 			candidates.clear();
 			if (config.tracking.init_from_static_skin) {

@@ -73,6 +73,15 @@ int run_command(const std::string &uri, const std::string &preset, const std::st
 			    else
 				    std::printf("  %s - - %s", side_name(s), state_name(h.state));
 		    }
+		    if (!run.truth.empty()) {
+			    const SceneTruth &t = run.truth.back();
+			    std::printf("  | truth");
+			    for (const HandTruth *h : {&t.right, &t.left})
+				    if (h->visible)
+					    std::printf(" %.1f %.1f", h->centre.x, h->centre.y);
+				    else
+					    std::printf(" - -");
+		    }
 		    std::printf("\n");
 		    std::fflush(stdout);
 	    },

@@ -45,6 +45,7 @@ struct SkinConfig {
 	int min_value = 0;             // ignore pixels darker than this (V channel)
 	int min_saturation = 0;        // ignore greyish pixels (S channel)
 	double model_update_rate = 1.0; // 1 = replace the model on each face; <1 = blend
+	int probability_blur = 0;       // Gaussian smoothing radius of the map, pixels (0 = none)
 };
 
 struct BackgroundConfig {
@@ -93,15 +94,22 @@ struct TrackingConfig {
 	// midline of a flat one.
 	bool hand_end_of_arm = false;
 	double hand_length = 1.0; // a hand's length, in face-box heights
+	// The distal end is the end that moves, when one end has at least this
+	// many moving pixels and this many times the other's.
+	int hand_end_motion_pixels = 20;
+	double hand_end_motion_ratio = 2.0;
 	// How a hand without a hypothesis is (re)started. BottomCorners: the
 	// thesis' rule (nearest the image's bottom-left is RIGHT, bottom-right
 	// LEFT). FaceSides: candidates on the image-left of the face centre are
 	// RIGHT, on its right LEFT; clusters inside the face zone are not hands;
 	// one cluster holding both hands is split at its centre.
 	enum class Init { BottomCorners, FaceSides } init = Init::BottomCorners;
-	// FaceSides: a cluster holds both hands when its area exceeds this
-	// multiple of the face area while no other candidate exists.
+	// FaceSides: a cluster holds both hands when, with no other candidate,
+	// its area exceeds this multiple of the face box area ...
 	double init_split_face_fraction = 0.6;
+	// ... or when it lies within this many face widths of the face's
+	// vertical midline (hands held together in front of the body).
+	double init_split_midline_widths = 0.0;
 	// Default preset: each active hand's previous cluster hull counts as
 	// foreground, every frame (the thesis' repair, made unconditional), so a
 	// hand that stops is kept while static skin elsewhere fades into the

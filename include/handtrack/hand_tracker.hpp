@@ -28,10 +28,11 @@ public:
 
 	// Applies the association to the active hands; a hand left without a
 	// cluster for lost_after_frames frames loses its hypothesis.
-	// predicted: what predict() returned for this frame; face: the face zone.
+	// predicted: what predict() returned for this frame; face: the face zone;
+	// motion: the raw foreground mask (255 = moving), if known.
 	void update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 		    const Association &a, const std::array<std::optional<Ellipse>, 2> &predicted,
-		    const FaceZone *face);
+		    const FaceZone *face, const cv::Mat *motion = nullptr);
 	// True when a hand has no hypothesis and should be (re)started.
 	bool wants_hand() const { return !hands_[0].active || !hands_[1].active; }
 	// Starts hands without a hypothesis from the candidate clusters, by the
@@ -66,7 +67,7 @@ private:
 	// The hand end of the pixels of cluster c that go to hand i.
 	bool hand_end(int i, const Cluster &c, const cv::Mat &labels, const Ellipse &all,
 		      const std::array<std::optional<Ellipse>, 2> &predicted, bool shared,
-		      const FaceZone &face, Ellipse &out) const;
+		      const FaceZone &face, const cv::Mat *motion, Ellipse &out) const;
 	void start(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels);
 	// The FaceSides rule; fills ellipses for the hands it starts.
 	void start_by_face_sides(const cv::Mat &labels, const std::vector<Cluster> &clusters,
