@@ -53,6 +53,7 @@ Config Config::defaults()
 	c.tracking.init_still_weight = 0.25;
 	c.tracking.keep_ellipse_scale = 1.0;
 	c.tracking.merge_momentum = 0.5;
+	c.tracking.merge_template_score = 0.7;
 	c.tracking.init_split_midline_widths = 0.5;
 	c.tracking.hand_end_of_arm = true;
 	c.tracking.hand_length = 0.8;
@@ -241,6 +242,8 @@ const std::vector<Field> &fields()
 		v.push_back(make_field(tr, "predict", &Config::tracking, &T::predict));
 		v.push_back(make_field(tr, "velocity_damping", &Config::tracking, &T::velocity_damping));
 		v.push_back(make_field(tr, "merge_momentum", &Config::tracking, &T::merge_momentum));
+		v.push_back(make_field(tr, "merge_template_score", &Config::tracking,
+				       &T::merge_template_score));
 		v.push_back(make_field(tr, "stationary_repair", &Config::tracking, &T::stationary_repair));
 		v.push_back(make_field(tr, "repair_fraction", &Config::tracking, &T::repair_fraction));
 		v.push_back(make_field(tr, "lost_after_frames", &Config::tracking, &T::lost_after_frames));
@@ -345,6 +348,7 @@ bool Config::validate(std::string *error) const
 	    {"tracking.ellipse_scale", tracking.ellipse_scale, 0.1, 10},
 	    {"tracking.velocity_damping", tracking.velocity_damping, 0, 2},
 	    {"tracking.merge_momentum", tracking.merge_momentum, 0, 1},
+	    {"tracking.merge_template_score", tracking.merge_template_score, 0, 1},
 	    {"tracking.repair_fraction", tracking.repair_fraction, 0, 1e9},
 	    {"tracking.lost_after_frames", double(tracking.lost_after_frames), 1, 1e6},
 	    {"tracking.hand_length", tracking.hand_length, 0.1, 10},

@@ -266,9 +266,47 @@ bool HandTracker::hand_end(int i, const Cluster &c, const cv::Mat &labels, const
 	return end[distal].n >= 1 && ellipse_from_moments(end[distal], config_.ellipse_scale, out);
 }
 
+void HandTracker::keep_template(Hand &h, const cv::Mat &grey)
+{
+	const double r = std::max(h.ellipse.alpha, h.ellipse.beta);
+	const cv::Rect box = cv::Rect(cvRound(h.ellipse.cx - r), cvRound(h.ellipse.cy - r),
+				      cvRound(2 * r) + 1, cvRound(2 * r) + 1) &
+			     cv::Rect(0, 0, grey.cols, grey.rows);
+	if (box.width < 4 || box.height < 4) {
+		h.templ.release();
+		return;
+	}
+	grey(box).copyTo(h.templ);
+	h.centre_in_templ = {h.ellipse.cx - box.x, h.ellipse.cy - box.y};
+}
+
+bool HandTracker::match_template(Hand &h, const Ellipse &predicted, const cv::Mat &grey,
+				 cv::Point2d &centre)
+{
+	if (h.templ.empty())
+		return false;
+	const int tw = h.templ.cols, th = h.templ.rows;
+	const int margin = std::max(tw, th) / 2;
+	const cv::Rect window =
+	    cv::Rect(cvRound(predicted.cx - h.centre_in_templ.x) - margin,
+		     cvRound(predicted.cy - h.centre_in_templ.y) - margin, tw + 2 * margin,
+		     th + 2 * margin) &
+	    cv::Rect(0, 0, grey.cols, grey.rows);
+	if (window.width < tw || window.height < th)
+		return false;
+	cv::matchTemplate(grey(window), h.templ, match_scores_, cv::TM_CCOEFF_NORMED);
+	double best;
+	cv::Point at;
+	cv::minMaxLoc(match_scores_, nullptr, &best, nullptr, &at);
+	if (!(best >= config_.merge_template_score))
+		return false;
+	centre = {window.x + at.x + h.centre_in_templ.x, window.y + at.y + h.centre_in_templ.y};
+	return true;
+}
+
 void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 			 const Association &a, const std::array<std::optional<Ellipse>, 2> &predicted,
-			 const FaceZone *face, const cv::Mat *motion)
+			 const FaceZone *face, const cv::Mat *motion, const cv::Mat *grey)
 {
 	for (int i = 0; i < 2; ++i) {
 		Hand &h = hands_[i];
@@ -278,6 +316,16 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 		Ellipse e;
 		if (ci >= 0 && ellipse_from_moments(a.assigned[i], config_.ellipse_scale, e)) {
 			const bool merged = hands_[1 - i].active && a.cluster[1 - i] == ci;
+			cv::Point2d matched;
+			if (merged && grey && predicted[i] && config_.merge_template_score > 0 &&
+			    match_template(h, *predicted[i], *grey, matched)) {
+				// The hand's own appearance finds it inside the merged blob.
+				e = h.ellipse;
+				e.cx = matched.x;
+				e.cy = matched.y;
+				take(h, e, clusters[ci], labels);
+				continue;
+			}
 			if (merged && config_.merge_momentum > 0 && predicted[i]) {
 				// In a merged cluster the assigned pixels pull both hands to
 				// its centre and their velocities cancel; trust the motion
@@ -293,6 +341,8 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 				e.theta = h.ellipse.theta;
 			}
 			take(h, e, clusters[ci], labels);
+			if (!merged && grey && config_.merge_template_score > 0)
+				keep_template(h, *grey);
 			// The hypothesis keeps the whole cluster part (a steadier
 			// prediction); the reported hand is its distal end.
 			if (config_.hand_end_of_arm && face)

@@ -158,7 +158,7 @@ struct Tracker::Impl {
 
 		const FaceZone *zp = zone ? &*zone : nullptr;
 		hands.update(dbg.labels, found, assoc, predicted, zp,
-			     raw_foreground.empty() ? nullptr : &raw_foreground);
+			     raw_foreground.empty() ? nullptr : &raw_foreground, &grey);
 		if (hands.wants_hand()) {
 			candidates.clear();
 			if (config.tracking.init_from_static_skin) {

@@ -85,6 +85,10 @@ struct TrackingConfig {
 	// prediction and its assigned pixels' mean, and its shape is held
 	// (0 = the thesis: the assigned pixels alone).
 	double merge_momentum = 0.0;
+	// While merged, a hand is first sought by its grey template from the
+	// last frame it was alone (normalised cross-correlation); a match at or
+	// above this score places it (0 = off).
+	double merge_template_score = 0.0;
 	bool stationary_repair = true;
 	double repair_fraction = 0.5; // repair when inside pixels < fraction x pi alpha beta
 	int lost_after_frames = 1;    // frames with no cluster before a hand is lost

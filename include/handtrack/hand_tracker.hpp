@@ -29,10 +29,12 @@ public:
 	// Applies the association to the active hands; a hand left without a
 	// cluster for lost_after_frames frames loses its hypothesis.
 	// predicted: what predict() returned for this frame; face: the face zone;
-	// motion: the raw foreground mask (255 = moving), if known.
+	// motion: the raw foreground mask (255 = moving), if known; grey: the
+	// frame, for the appearance templates that carry hands through a merge.
 	void update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 		    const Association &a, const std::array<std::optional<Ellipse>, 2> &predicted,
-		    const FaceZone *face, const cv::Mat *motion = nullptr);
+		    const FaceZone *face, const cv::Mat *motion = nullptr,
+		    const cv::Mat *grey = nullptr);
 	// True when a hand has no hypothesis and should be (re)started.
 	bool wants_hand() const { return !hands_[0].active || !hands_[1].active; }
 	// Starts hands without a hypothesis from the candidate clusters, by the
@@ -63,7 +65,14 @@ private:
 		int missed = 0;
 		std::vector<cv::Point> hull;
 		bool ever = false;
+		cv::Mat templ;       // grey patch of the hand, last seen on its own
+		cv::Point2d centre_in_templ;
 	};
+	// Where hand h's template matches best near its prediction, if well enough.
+	bool match_template(Hand &h, const Ellipse &predicted, const cv::Mat &grey,
+			    cv::Point2d &centre);
+	void keep_template(Hand &h, const cv::Mat &grey);
+	cv::Mat match_scores_;
 	// The hand end of the pixels of cluster c that go to hand i.
 	bool hand_end(int i, const Cluster &c, const cv::Mat &labels, const Ellipse &all,
 		      const std::array<std::optional<Ellipse>, 2> &predicted, bool shared,
