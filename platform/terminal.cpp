@@ -3,12 +3,19 @@
 #include <cstdio>
 #include <unistd.h>
 
-namespace handtrack {
+namespace handtrack
+{
 
-bool stderr_is_terminal() { return isatty(STDERR_FILENO) == 1; }
+bool stderr_is_terminal()
+{
+	return isatty(STDERR_FILENO) == 1;
+}
 
 Progress::Progress(bool enabled) : enabled_(enabled) {}
-Progress::~Progress() { done(); }
+Progress::~Progress()
+{
+	done();
+}
 
 void Progress::update(const std::string &text)
 {

@@ -3,11 +3,13 @@
 
 #include <string>
 
-namespace handtrack {
+namespace handtrack
+{
 
 bool stderr_is_terminal();
 
-class Progress {
+class Progress
+{
 public:
 	explicit Progress(bool enabled);
 	~Progress();

@@ -2,7 +2,8 @@
 
 #include <limits>
 
-namespace handtrack {
+namespace handtrack
+{
 
 void associate(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 	       const std::array<std::optional<Ellipse>, 2> &hypotheses, Association &out)

@@ -2,9 +2,13 @@
 
 #include <opencv2/imgproc.hpp>
 
-namespace handtrack {
+namespace handtrack
+{
 
-BackgroundModel::BackgroundModel(const BackgroundConfig &config) : config_(config) { reset(); }
+BackgroundModel::BackgroundModel(const BackgroundConfig &config) : config_(config)
+{
+	reset();
+}
 
 void BackgroundModel::reset()
 {

@@ -8,7 +8,8 @@
 #include <cstdio>
 #include <filesystem>
 
-namespace handtrack {
+namespace handtrack
+{
 
 void draw_overlay(const cv::Mat &frame, const cv::Mat &skin, const FrameResult &r,
 		  const std::optional<SceneTruth> &truth, cv::Mat &out)
@@ -21,8 +22,9 @@ void draw_overlay(const cv::Mat &frame, const cv::Mat &skin, const FrameResult &
 		cv::addWeighted(frame, 0.6, out, 0.4, 0, out);
 	}
 	if (r.face)
-		cv::rectangle(out, *r.face, r.face_detected_this_frame ? cv::Scalar(255, 255, 0)
-								    : cv::Scalar(128, 128, 0),
+		cv::rectangle(out, *r.face,
+			      r.face_detected_this_frame ? cv::Scalar(255, 255, 0)
+							 : cv::Scalar(128, 128, 0),
 			      2);
 	const cv::Scalar colour[2] = {cv::Scalar(255, 0, 0), cv::Scalar(0, 0, 255)};
 	for (Side s : kSides) {
@@ -41,7 +43,8 @@ void draw_overlay(const cv::Mat &frame, const cv::Mat &skin, const FrameResult &
 		const HandTruth *t[2] = {&truth->right, &truth->left};
 		for (int i = 0; i < 2; ++i)
 			if (t[i]->visible)
-				cv::drawMarker(out, t[i]->centre, colour[i], cv::MARKER_CROSS, 10, 1);
+				cv::drawMarker(out, t[i]->centre, colour[i], cv::MARKER_CROSS, 10,
+					       1);
 	}
 }
 
@@ -65,7 +68,8 @@ bool run_source(const Config &config, const std::string &uri, ClipRun &out, std:
 		FramePositions p;
 		for (Side s : kSides)
 			if (r.hand(s).has_position)
-				p[index(s)] = cv::Point2d(r.hand(s).ellipse.cx, r.hand(s).ellipse.cy);
+				p[index(s)] =
+					cv::Point2d(r.hand(s).ellipse.cx, r.hand(s).ellipse.cy);
 		out.faces_detected += r.face_detected_this_frame;
 		if (info.truth)
 			out.truth.push_back(*info.truth);

@@ -5,15 +5,18 @@
 #include <algorithm>
 #include <cmath>
 
-namespace handtrack {
+namespace handtrack
+{
 
-namespace {
+namespace
+{
 
 cv::Mat disc_kernel(int radius)
 {
 	if (radius <= 0)
 		return cv::Mat();
-	return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
+	return cv::getStructuringElement(cv::MORPH_ELLIPSE,
+					 cv::Size(2 * radius + 1, 2 * radius + 1));
 }
 
 } // namespace
@@ -57,7 +60,8 @@ void ClusterFinder::find(const cv::Mat &mask, int min_area, cv::Mat &labels,
 		Cluster c;
 		c.label = int(out.size()) + 1;
 		c.area = area;
-		c.box = cv::Rect(stats_.at<int>(i, cv::CC_STAT_LEFT), stats_.at<int>(i, cv::CC_STAT_TOP),
+		c.box = cv::Rect(stats_.at<int>(i, cv::CC_STAT_LEFT),
+				 stats_.at<int>(i, cv::CC_STAT_TOP),
 				 stats_.at<int>(i, cv::CC_STAT_WIDTH),
 				 stats_.at<int>(i, cv::CC_STAT_HEIGHT));
 		remap_[i] = c.label;

@@ -7,7 +7,8 @@
 #include <sstream>
 #include <type_traits>
 
-namespace handtrack {
+namespace handtrack
+{
 
 Config Config::thesis()
 {
@@ -78,13 +79,18 @@ bool Config::from_preset_name(std::string_view name, Config &out, std::string *e
 	return false;
 }
 
-const char *preset_name(Preset p) { return p == Preset::Thesis ? "thesis" : "default"; }
+const char *preset_name(Preset p)
+{
+	return p == Preset::Thesis ? "thesis" : "default";
+}
 
 } // namespace handtrack
 
-namespace handtrack {
+namespace handtrack
+{
 
-namespace {
+namespace
+{
 
 // One parameter: its name, how to print it and how to parse it.
 struct Field {
@@ -143,10 +149,10 @@ template <typename T> std::string print_value(const T &v)
 }
 
 template <typename Group, typename T>
-Field make_field(const std::string &prefix, const char *name, Group Config::*group, T Group::*member)
+Field make_field(const std::string &prefix, const char *name, Group Config::*group,
+		 T Group::*member)
 {
-	return Field{prefix + name,
-		     [=](const Config &c) { return print_value(c.*group.*member); },
+	return Field{prefix + name, [=](const Config &c) { return print_value(c.*group.*member); },
 		     [=](Config &c, std::string_view v, std::string &allowed) {
 			     T tmp{};
 			     if (!parse_value(v, tmp, allowed))
@@ -193,18 +199,27 @@ const std::vector<Field> &fields()
 				  }});
 		const std::string fa = "face.", sk = "skin.", bg = "background.", cl = "clusters.",
 				  tr = "tracking.";
-		v.push_back(make_field(fa, "cascade_path", &Config::face, &FaceConfig::cascade_path));
-		v.push_back(make_field(fa, "scale_factor", &Config::face, &FaceConfig::scale_factor));
-		v.push_back(make_field(fa, "min_neighbors", &Config::face, &FaceConfig::min_neighbors));
-		v.push_back(make_field(fa, "min_size_fraction", &Config::face, &FaceConfig::min_size_fraction));
-		v.push_back(make_field(fa, "detect_interval", &Config::face, &FaceConfig::detect_interval));
-		v.push_back(make_field(fa, "top_half_only", &Config::face, &FaceConfig::top_half_only));
-		v.push_back(make_field(fa, "detect_width", &Config::face, &FaceConfig::detect_width));
+		v.push_back(
+			make_field(fa, "cascade_path", &Config::face, &FaceConfig::cascade_path));
+		v.push_back(
+			make_field(fa, "scale_factor", &Config::face, &FaceConfig::scale_factor));
+		v.push_back(
+			make_field(fa, "min_neighbors", &Config::face, &FaceConfig::min_neighbors));
+		v.push_back(make_field(fa, "min_size_fraction", &Config::face,
+				       &FaceConfig::min_size_fraction));
+		v.push_back(make_field(fa, "detect_interval", &Config::face,
+				       &FaceConfig::detect_interval));
+		v.push_back(
+			make_field(fa, "top_half_only", &Config::face, &FaceConfig::top_half_only));
+		v.push_back(
+			make_field(fa, "detect_width", &Config::face, &FaceConfig::detect_width));
 		v.push_back(make_field(fa, "hold_frames", &Config::face, &FaceConfig::hold_frames));
-		v.push_back(make_field(fa, "max_jump_widths", &Config::face, &FaceConfig::max_jump_widths));
+		v.push_back(make_field(fa, "max_jump_widths", &Config::face,
+				       &FaceConfig::max_jump_widths));
 		v.push_back(make_field(fa, "relocate_after_frames", &Config::face,
 				       &FaceConfig::relocate_after_frames));
-		v.push_back(make_field(fa, "max_centre_height", &Config::face, &FaceConfig::max_centre_height));
+		v.push_back(make_field(fa, "max_centre_height", &Config::face,
+				       &FaceConfig::max_centre_height));
 		v.push_back(make_field(sk, "hue_bins", &Config::skin, &SkinConfig::hue_bins));
 		v.push_back(make_field(sk, "sat_bins", &Config::skin, &SkinConfig::sat_bins));
 		v.push_back(make_field(sk, "sample_radius_fraction", &Config::skin,
@@ -212,42 +227,62 @@ const std::vector<Field> &fields()
 		v.push_back(make_field(sk, "threshold", &Config::skin, &SkinConfig::threshold));
 		v.push_back(make_field(sk, "histogram_blur_sigma", &Config::skin,
 				       &SkinConfig::histogram_blur_sigma));
-		v.push_back(make_field(sk, "background_ratio", &Config::skin, &SkinConfig::background_ratio));
+		v.push_back(make_field(sk, "background_ratio", &Config::skin,
+				       &SkinConfig::background_ratio));
 		v.push_back(make_field(sk, "ratio_prior", &Config::skin, &SkinConfig::ratio_prior));
 		v.push_back(make_field(sk, "min_value", &Config::skin, &SkinConfig::min_value));
-		v.push_back(make_field(sk, "min_saturation", &Config::skin, &SkinConfig::min_saturation));
-		v.push_back(make_field(sk, "model_update_rate", &Config::skin, &SkinConfig::model_update_rate));
-		v.push_back(make_field(sk, "probability_blur", &Config::skin, &SkinConfig::probability_blur));
+		v.push_back(make_field(sk, "min_saturation", &Config::skin,
+				       &SkinConfig::min_saturation));
+		v.push_back(make_field(sk, "model_update_rate", &Config::skin,
+				       &SkinConfig::model_update_rate));
+		v.push_back(make_field(sk, "probability_blur", &Config::skin,
+				       &SkinConfig::probability_blur));
 		v.push_back(make_field(bg, "enabled", &Config::background, &B::enabled));
 		v.push_back(make_field(bg, "history", &Config::background, &B::history));
-		v.push_back(make_field(bg, "var_threshold", &Config::background, &B::var_threshold));
-		v.push_back(make_field(bg, "detect_shadows", &Config::background, &B::detect_shadows));
+		v.push_back(
+			make_field(bg, "var_threshold", &Config::background, &B::var_threshold));
+		v.push_back(
+			make_field(bg, "detect_shadows", &Config::background, &B::detect_shadows));
 		v.push_back(make_field(bg, "update_every", &Config::background, &B::update_every));
-		v.push_back(make_field(bg, "learning_rate", &Config::background, &B::learning_rate));
+		v.push_back(
+			make_field(bg, "learning_rate", &Config::background, &B::learning_rate));
 		v.push_back(make_enum(bg, "require", &Config::background, &B::require,
 				      {{"everywhere", B::Require::Everywhere},
 				       {"face_zone", B::Require::FaceZone}}));
-		v.push_back(make_field(bg, "face_zone_width", &Config::background, &B::face_zone_width));
-		v.push_back(make_field(bg, "face_zone_height", &Config::background, &B::face_zone_height));
-		v.push_back(make_field(bg, "neck_zone_width", &Config::background, &B::neck_zone_width));
-		v.push_back(make_field(bg, "neck_zone_height", &Config::background, &B::neck_zone_height));
-		v.push_back(make_field(cl, "noise_min_area", &Config::clusters, &ClusterConfig::noise_min_area));
+		v.push_back(make_field(bg, "face_zone_width", &Config::background,
+				       &B::face_zone_width));
+		v.push_back(make_field(bg, "face_zone_height", &Config::background,
+				       &B::face_zone_height));
+		v.push_back(make_field(bg, "neck_zone_width", &Config::background,
+				       &B::neck_zone_width));
+		v.push_back(make_field(bg, "neck_zone_height", &Config::background,
+				       &B::neck_zone_height));
+		v.push_back(make_field(cl, "noise_min_area", &Config::clusters,
+				       &ClusterConfig::noise_min_area));
 		v.push_back(make_field(cl, "min_area_face_fraction", &Config::clusters,
 				       &ClusterConfig::min_area_face_fraction));
 		v.push_back(make_field(cl, "min_area_frame_fraction", &Config::clusters,
 				       &ClusterConfig::min_area_frame_fraction));
-		v.push_back(make_field(cl, "open_radius", &Config::clusters, &ClusterConfig::open_radius));
-		v.push_back(make_field(cl, "close_radius", &Config::clusters, &ClusterConfig::close_radius));
+		v.push_back(make_field(cl, "open_radius", &Config::clusters,
+				       &ClusterConfig::open_radius));
+		v.push_back(make_field(cl, "close_radius", &Config::clusters,
+				       &ClusterConfig::close_radius));
 		v.push_back(make_field(tr, "ellipse_scale", &Config::tracking, &T::ellipse_scale));
 		v.push_back(make_field(tr, "predict", &Config::tracking, &T::predict));
-		v.push_back(make_field(tr, "velocity_damping", &Config::tracking, &T::velocity_damping));
-		v.push_back(make_field(tr, "merge_momentum", &Config::tracking, &T::merge_momentum));
+		v.push_back(make_field(tr, "velocity_damping", &Config::tracking,
+				       &T::velocity_damping));
+		v.push_back(
+			make_field(tr, "merge_momentum", &Config::tracking, &T::merge_momentum));
 		v.push_back(make_field(tr, "merge_template_score", &Config::tracking,
 				       &T::merge_template_score));
-		v.push_back(make_field(tr, "stationary_repair", &Config::tracking, &T::stationary_repair));
-		v.push_back(make_field(tr, "repair_fraction", &Config::tracking, &T::repair_fraction));
-		v.push_back(make_field(tr, "lost_after_frames", &Config::tracking, &T::lost_after_frames));
-		v.push_back(make_field(tr, "hand_end_of_arm", &Config::tracking, &T::hand_end_of_arm));
+		v.push_back(make_field(tr, "stationary_repair", &Config::tracking,
+				       &T::stationary_repair));
+		v.push_back(
+			make_field(tr, "repair_fraction", &Config::tracking, &T::repair_fraction));
+		v.push_back(make_field(tr, "lost_after_frames", &Config::tracking,
+				       &T::lost_after_frames));
+		v.push_back(
+			make_field(tr, "hand_end_of_arm", &Config::tracking, &T::hand_end_of_arm));
 		v.push_back(make_field(tr, "hand_length", &Config::tracking, &T::hand_length));
 		v.push_back(make_field(tr, "hand_end_motion_pixels", &Config::tracking,
 				       &T::hand_end_motion_pixels));
@@ -260,14 +295,18 @@ const std::vector<Field> &fields()
 				       &T::init_split_face_fraction));
 		v.push_back(make_field(tr, "init_split_midline_widths", &Config::tracking,
 				       &T::init_split_midline_widths));
-		v.push_back(make_field(tr, "keep_previous_hull", &Config::tracking, &T::keep_previous_hull));
-		v.push_back(make_field(tr, "keep_ellipse_scale", &Config::tracking, &T::keep_ellipse_scale));
+		v.push_back(make_field(tr, "keep_previous_hull", &Config::tracking,
+				       &T::keep_previous_hull));
+		v.push_back(make_field(tr, "keep_ellipse_scale", &Config::tracking,
+				       &T::keep_ellipse_scale));
 		v.push_back(make_field(tr, "init_from_static_skin", &Config::tracking,
 				       &T::init_from_static_skin));
 		v.push_back(make_field(tr, "init_max_side_widths", &Config::tracking,
 				       &T::init_max_side_widths));
-		v.push_back(make_field(tr, "init_max_above", &Config::tracking, &T::init_max_above));
-		v.push_back(make_field(tr, "init_still_weight", &Config::tracking, &T::init_still_weight));
+		v.push_back(
+			make_field(tr, "init_max_above", &Config::tracking, &T::init_max_above));
+		v.push_back(make_field(tr, "init_still_weight", &Config::tracking,
+				       &T::init_still_weight));
 		return v;
 	}();
 	return f;
@@ -284,8 +323,8 @@ bool Config::set(std::string_view key, std::string_view value, std::string *erro
 		if (f.set(*this, value, allowed))
 			return true;
 		if (error)
-			*error = "bad value '" + std::string(value) + "' for " + f.name + " (expected " +
-				 allowed + ")";
+			*error = "bad value '" + std::string(value) + "' for " + f.name +
+				 " (expected " + allowed + ")";
 		return false;
 	}
 	if (error)
@@ -303,7 +342,8 @@ std::string Config::describe() const
 
 } // namespace handtrack
 
-namespace handtrack {
+namespace handtrack
+{
 
 bool Config::validate(std::string *error) const
 {
@@ -312,61 +352,62 @@ bool Config::validate(std::string *error) const
 		double value, lo, hi;
 	};
 	const Range ranges[] = {
-	    {"processing_width", double(processing_width), 0, 8192},
-	    {"face.scale_factor", face.scale_factor, 1.001, 4},
-	    {"face.min_neighbors", double(face.min_neighbors), 0, 100},
-	    {"face.min_size_fraction", face.min_size_fraction, 0, 1},
-	    {"face.detect_interval", double(face.detect_interval), 1, 1e6},
-	    {"face.detect_width", double(face.detect_width), 0, 8192},
-	    {"face.hold_frames", double(face.hold_frames), 0, 2147483647.0},
-	    {"face.max_jump_widths", face.max_jump_widths, 0, 100},
-	    {"face.relocate_after_frames", double(face.relocate_after_frames), 0, 1e9},
-	    {"face.max_centre_height", face.max_centre_height, 0, 1},
-	    {"skin.hue_bins", double(skin.hue_bins), 1, 180},
-	    {"skin.sat_bins", double(skin.sat_bins), 1, 256},
-	    {"skin.sample_radius_fraction", skin.sample_radius_fraction, 0.01, 1},
-	    {"skin.threshold", double(skin.threshold), 0, 254},
-	    {"skin.histogram_blur_sigma", skin.histogram_blur_sigma, 0, 20},
-	    {"skin.ratio_prior", skin.ratio_prior, 0, 1},
-	    {"skin.min_value", double(skin.min_value), 0, 255},
-	    {"skin.min_saturation", double(skin.min_saturation), 0, 255},
-	    {"skin.model_update_rate", skin.model_update_rate, 0.001, 1},
-	    {"skin.probability_blur", double(skin.probability_blur), 0, 20},
-	    {"background.history", double(background.history), 1, 1e6},
-	    {"background.var_threshold", background.var_threshold, 0.01, 1e4},
-	    {"background.update_every", double(background.update_every), 1, 1e6},
-	    {"background.learning_rate", background.learning_rate, -1, 1},
-	    {"background.face_zone_width", background.face_zone_width, 0, 10},
-	    {"background.face_zone_height", background.face_zone_height, 0, 10},
-	    {"background.neck_zone_width", background.neck_zone_width, 0, 10},
-	    {"background.neck_zone_height", background.neck_zone_height, 0, 10},
-	    {"clusters.noise_min_area", double(clusters.noise_min_area), 0, 1e7},
-	    {"clusters.min_area_face_fraction", clusters.min_area_face_fraction, 0, 10},
-	    {"clusters.min_area_frame_fraction", clusters.min_area_frame_fraction, 0, 1},
-	    {"clusters.open_radius", double(clusters.open_radius), 0, 50},
-	    {"clusters.close_radius", double(clusters.close_radius), 0, 50},
-	    {"tracking.ellipse_scale", tracking.ellipse_scale, 0.1, 10},
-	    {"tracking.velocity_damping", tracking.velocity_damping, 0, 2},
-	    {"tracking.merge_momentum", tracking.merge_momentum, 0, 1},
-	    {"tracking.merge_template_score", tracking.merge_template_score, 0, 1},
-	    {"tracking.repair_fraction", tracking.repair_fraction, 0, 1e9},
-	    {"tracking.lost_after_frames", double(tracking.lost_after_frames), 1, 1e6},
-	    {"tracking.hand_length", tracking.hand_length, 0.1, 10},
-	    {"tracking.hand_end_motion_pixels", double(tracking.hand_end_motion_pixels), 0, 1e7},
-	    {"tracking.hand_end_motion_ratio", tracking.hand_end_motion_ratio, 1, 1e3},
-	    {"tracking.init_split_face_fraction", tracking.init_split_face_fraction, 0, 100},
-	    {"tracking.init_split_midline_widths", tracking.init_split_midline_widths, 0, 100},
-	    {"tracking.init_max_side_widths", tracking.init_max_side_widths, 0, 100},
-	    {"tracking.init_max_above", tracking.init_max_above, 0, 100},
-	    {"tracking.keep_ellipse_scale", tracking.keep_ellipse_scale, 0, 10},
-	    {"tracking.init_still_weight", tracking.init_still_weight, 0, 1},
+		{"processing_width", double(processing_width), 0, 8192},
+		{"face.scale_factor", face.scale_factor, 1.001, 4},
+		{"face.min_neighbors", double(face.min_neighbors), 0, 100},
+		{"face.min_size_fraction", face.min_size_fraction, 0, 1},
+		{"face.detect_interval", double(face.detect_interval), 1, 1e6},
+		{"face.detect_width", double(face.detect_width), 0, 8192},
+		{"face.hold_frames", double(face.hold_frames), 0, 2147483647.0},
+		{"face.max_jump_widths", face.max_jump_widths, 0, 100},
+		{"face.relocate_after_frames", double(face.relocate_after_frames), 0, 1e9},
+		{"face.max_centre_height", face.max_centre_height, 0, 1},
+		{"skin.hue_bins", double(skin.hue_bins), 1, 180},
+		{"skin.sat_bins", double(skin.sat_bins), 1, 256},
+		{"skin.sample_radius_fraction", skin.sample_radius_fraction, 0.01, 1},
+		{"skin.threshold", double(skin.threshold), 0, 254},
+		{"skin.histogram_blur_sigma", skin.histogram_blur_sigma, 0, 20},
+		{"skin.ratio_prior", skin.ratio_prior, 0, 1},
+		{"skin.min_value", double(skin.min_value), 0, 255},
+		{"skin.min_saturation", double(skin.min_saturation), 0, 255},
+		{"skin.model_update_rate", skin.model_update_rate, 0.001, 1},
+		{"skin.probability_blur", double(skin.probability_blur), 0, 20},
+		{"background.history", double(background.history), 1, 1e6},
+		{"background.var_threshold", background.var_threshold, 0.01, 1e4},
+		{"background.update_every", double(background.update_every), 1, 1e6},
+		{"background.learning_rate", background.learning_rate, -1, 1},
+		{"background.face_zone_width", background.face_zone_width, 0, 10},
+		{"background.face_zone_height", background.face_zone_height, 0, 10},
+		{"background.neck_zone_width", background.neck_zone_width, 0, 10},
+		{"background.neck_zone_height", background.neck_zone_height, 0, 10},
+		{"clusters.noise_min_area", double(clusters.noise_min_area), 0, 1e7},
+		{"clusters.min_area_face_fraction", clusters.min_area_face_fraction, 0, 10},
+		{"clusters.min_area_frame_fraction", clusters.min_area_frame_fraction, 0, 1},
+		{"clusters.open_radius", double(clusters.open_radius), 0, 50},
+		{"clusters.close_radius", double(clusters.close_radius), 0, 50},
+		{"tracking.ellipse_scale", tracking.ellipse_scale, 0.1, 10},
+		{"tracking.velocity_damping", tracking.velocity_damping, 0, 2},
+		{"tracking.merge_momentum", tracking.merge_momentum, 0, 1},
+		{"tracking.merge_template_score", tracking.merge_template_score, 0, 1},
+		{"tracking.repair_fraction", tracking.repair_fraction, 0, 1e9},
+		{"tracking.lost_after_frames", double(tracking.lost_after_frames), 1, 1e6},
+		{"tracking.hand_length", tracking.hand_length, 0.1, 10},
+		{"tracking.hand_end_motion_pixels", double(tracking.hand_end_motion_pixels), 0,
+		 1e7},
+		{"tracking.hand_end_motion_ratio", tracking.hand_end_motion_ratio, 1, 1e3},
+		{"tracking.init_split_face_fraction", tracking.init_split_face_fraction, 0, 100},
+		{"tracking.init_split_midline_widths", tracking.init_split_midline_widths, 0, 100},
+		{"tracking.init_max_side_widths", tracking.init_max_side_widths, 0, 100},
+		{"tracking.init_max_above", tracking.init_max_above, 0, 100},
+		{"tracking.keep_ellipse_scale", tracking.keep_ellipse_scale, 0, 10},
+		{"tracking.init_still_weight", tracking.init_still_weight, 0, 1},
 	};
 	for (const Range &r : ranges)
 		if (!(r.value >= r.lo && r.value <= r.hi)) {
 			if (error) {
 				std::ostringstream o;
-				o << r.key << " = " << r.value << " is out of range [" << r.lo << ", "
-				  << r.hi << "]";
+				o << r.key << " = " << r.value << " is out of range [" << r.lo
+				  << ", " << r.hi << "]";
 				*error = o.str();
 			}
 			return false;

@@ -5,9 +5,11 @@
 #include <algorithm>
 #include <cmath>
 
-namespace handtrack {
+namespace handtrack
+{
 
-namespace {
+namespace
+{
 
 void clamp_axes(Ellipse &e, double min_axis)
 {
@@ -47,14 +49,15 @@ bool ellipse_from_moments(const PixelMoments &m, double scale, Ellipse &out, dou
 	out.cy = cy;
 	out.alpha = scale * std::sqrt(std::max(0.0, values(1)));
 	out.beta = scale * std::sqrt(std::max(0.0, values(0)));
-	out.theta = (values(1) - values(0) < 1e-12) ? 0.0
-						      : normalise_angle(std::atan2(major(1), major(0)));
+	out.theta = (values(1) - values(0) < 1e-12)
+			    ? 0.0
+			    : normalise_angle(std::atan2(major(1), major(0)));
 	clamp_axes(out, min_axis);
 	return true;
 }
 
-bool ellipse_from_covariance(double cx, double cy, double sxx, double sxy, double syy,
-			     double scale, Ellipse &out, double min_axis)
+bool ellipse_from_covariance(double cx, double cy, double sxx, double sxy, double syy, double scale,
+			     Ellipse &out, double min_axis)
 {
 	const double lambda = std::sqrt((sxx - syy) * (sxx - syy) + 4.0 * sxy * sxy);
 	const double l1 = (sxx + syy + lambda) / 2.0;

@@ -6,9 +6,11 @@
 #include <map>
 #include <sstream>
 
-namespace handtrack {
+namespace handtrack
+{
 
-namespace {
+namespace
+{
 
 // Splits one CSV line; double quotes protect commas, "" is a quote.
 std::vector<std::string> split_csv(const std::string &line)
@@ -86,8 +88,9 @@ bool read_clip_list(const std::string &path, std::vector<ClipEntry> &out, std::s
 		const auto f = split_csv(line);
 		if (f.size() != header.size()) {
 			if (error)
-				*error = path + ":" + std::to_string(n) + ": " + std::to_string(f.size()) +
-					 " fields, header has " + std::to_string(header.size());
+				*error = path + ":" + std::to_string(n) + ": " +
+					 std::to_string(f.size()) + " fields, header has " +
+					 std::to_string(header.size());
 			return false;
 		}
 		ClipEntry e;
@@ -95,7 +98,8 @@ bool read_clip_list(const std::string &path, std::vector<ClipEntry> &out, std::s
 		e.file = f[col["file"]];
 		if (!parse_number(f[col["shoulder_px"]], e.shoulder_px) || e.shoulder_px <= 0) {
 			if (error)
-				*error = where(path, n, "shoulder_px") + ": expected a positive number, got '" +
+				*error = where(path, n, "shoulder_px") +
+					 ": expected a positive number, got '" +
 					 f[col["shoulder_px"]] + "'";
 			return false;
 		}
@@ -106,8 +110,8 @@ bool read_clip_list(const std::string &path, std::vector<ClipEntry> &out, std::s
 				return;
 			if (!parse_number(f[col[name]], dst) || dst < 0) {
 				if (error)
-					*error = where(path, n, name) + ": expected a number, got '" +
-						 f[col[name]] + "'";
+					*error = where(path, n, name) +
+						 ": expected a number, got '" + f[col[name]] + "'";
 				ok = false;
 			}
 		};
@@ -145,7 +149,8 @@ bool read_labels(const std::string &path, std::vector<LabelRow> &out, std::strin
 		if (header.size() != 7 || header[i] != kColumns[i]) {
 			if (error)
 				*error = path + ":1: expected header "
-						"frame,right_x,right_y,right_visible,left_x,left_y,left_visible";
+						"frame,right_x,right_y,right_visible,left_x,left_y,"
+						"left_visible";
 			return false;
 		}
 	out.clear();
@@ -163,7 +168,8 @@ bool read_labels(const std::string &path, std::vector<LabelRow> &out, std::strin
 		double frame;
 		if (!parse_number(f[0], frame) || frame != double(out.size())) {
 			if (error)
-				*error = where(path, n, "frame") + ": expected " + std::to_string(out.size());
+				*error = where(path, n, "frame") + ": expected " +
+					 std::to_string(out.size());
 			return false;
 		}
 		LabelRow row;
@@ -174,14 +180,16 @@ bool read_labels(const std::string &path, std::vector<LabelRow> &out, std::strin
 				for (int k = 0; k < 2; ++k)
 					if (!parse_number(f[b + k], k ? y : x)) {
 						if (error)
-							*error = where(path, n, kColumns[b + k]) +
-								 ": visible hand without a position";
+							*error =
+								where(path, n, kColumns[b + k]) +
+								": visible hand without a position";
 						return false;
 					}
 				row.hand[h] = cv::Point2d(x, y);
 			} else if (f[b + 2] != "0") {
 				if (error)
-					*error = where(path, n, kColumns[b + 2]) + ": expected 0 or 1";
+					*error = where(path, n, kColumns[b + 2]) +
+						 ": expected 0 or 1";
 				return false;
 			}
 		}
@@ -213,7 +221,9 @@ ClipScore score_clip(const std::string &name, double radius,
 	c.estimates = estimates;
 	c.estimates.resize(labels.size());
 	c.labels = labels;
-	auto d = [](const cv::Point2d &a, const cv::Point2d &b) { return std::hypot(a.x - b.x, a.y - b.y); };
+	auto d = [](const cv::Point2d &a, const cv::Point2d &b) {
+		return std::hypot(a.x - b.x, a.y - b.y);
+	};
 	for (size_t f = 0; f < labels.size(); ++f) {
 		const auto &lab = labels[f].hand;
 		const auto &est = c.estimates[f];
@@ -224,7 +234,8 @@ ClipScore score_clip(const std::string &name, double radius,
 			if (est[h] && d(*est[h], *lab[h]) <= radius)
 				++c.hands[h].correct;
 		}
-		if (lab[0] && lab[1] && est[0] && est[1] && d(*est[0], *lab[1]) < d(*est[0], *lab[0]) &&
+		if (lab[0] && lab[1] && est[0] && est[1] &&
+		    d(*est[0], *lab[1]) < d(*est[0], *lab[0]) &&
 		    d(*est[1], *lab[0]) < d(*est[1], *lab[1]))
 			++c.swaps;
 	}

@@ -5,7 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
-namespace handtrack {
+namespace handtrack
+{
 
 FaceDetector::FaceDetector(const FaceConfig &config) : config_(config) {}
 
@@ -70,8 +71,8 @@ bool FaceDetector::plausible(const cv::Rect &f) const
 FaceDetector::Result FaceDetector::process(const cv::Mat &, const cv::Mat &grey)
 {
 	Result r;
-	const bool run = config_.detect_interval <= 1 || frame_ % config_.detect_interval == 0 ||
-			 !last_;
+	const bool run =
+		config_.detect_interval <= 1 || frame_ % config_.detect_interval == 0 || !last_;
 	++frame_;
 	if (run) {
 		if (auto f = detect(grey)) {

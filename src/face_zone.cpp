@@ -4,7 +4,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-namespace handtrack {
+namespace handtrack
+{
 
 FaceZone FaceZone::around(const cv::Rect &b, const BackgroundConfig &c)
 {
@@ -28,8 +29,8 @@ bool FaceZone::contains(double x, double y) const
 
 void FaceZone::draw(cv::Mat &mask) const
 {
-	cv::ellipse(mask, cv::Point2d(face.cx, face.cy), cv::Size2d(face.alpha, face.beta), 0, 0, 360,
-		    cv::Scalar(255), cv::FILLED);
+	cv::ellipse(mask, cv::Point2d(face.cx, face.cy), cv::Size2d(face.alpha, face.beta), 0, 0,
+		    360, cv::Scalar(255), cv::FILLED);
 	cv::rectangle(mask, neck, cv::Scalar(255), cv::FILLED);
 }
 

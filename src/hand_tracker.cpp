@@ -6,11 +6,15 @@
 #include <cmath>
 #include <limits>
 
-namespace handtrack {
+namespace handtrack
+{
 
 HandTracker::HandTracker(const TrackingConfig &config) : config_(config) {}
 
-void HandTracker::reset() { hands_ = {}; }
+void HandTracker::reset()
+{
+	hands_ = {};
+}
 
 std::array<std::optional<Ellipse>, 2> HandTracker::predict() const
 {
@@ -21,7 +25,8 @@ std::array<std::optional<Ellipse>, 2> HandTracker::predict() const
 			continue;
 		Ellipse e = h.ellipse;
 		if (config_.predict && h.history >= 2) {
-			// C(t) = C(t-1) + k (C(t-1) - C(t-2)); k = 1 is the thesis' 2C(t-1) - C(t-2).
+			// C(t) = C(t-1) + k (C(t-1) - C(t-2)); k = 1 is the thesis' 2C(t-1) -
+			// C(t-2).
 			e.cx = h.prev[0].x + config_.velocity_damping * (h.prev[0].x - h.prev[1].x);
 			e.cy = h.prev[0].y + config_.velocity_damping * (h.prev[0].y - h.prev[1].y);
 		}
@@ -212,8 +217,7 @@ bool HandTracker::hand_end(int i, const Cluster &c, const cv::Mat &labels, const
 		return false;
 	// A cluster that has swallowed the face has the face at its upper end.
 	const cv::Point face_centre(int(face.face.cx), int(face.face.cy));
-	if (c.box.contains(face_centre) &&
-	    labels.at<int>(face_centre.y, face_centre.x) == c.label)
+	if (c.box.contains(face_centre) && labels.at<int>(face_centre.y, face_centre.x) == c.label)
 		return false;
 	const double ct = std::cos(all.theta), st = std::sin(all.theta);
 	std::optional<EllipseDistance> mine, theirs;
@@ -254,15 +258,16 @@ bool HandTracker::hand_end(int i, const Cluster &c, const cv::Mat &labels, const
 	// nearer the body's midline of a flat one.
 	int distal;
 	const double lo = std::min(moving[0], moving[1]), hi = std::max(moving[0], moving[1]);
-	if (motion && hi >= config_.hand_end_motion_pixels && hi > config_.hand_end_motion_ratio * lo)
+	if (motion && hi >= config_.hand_end_motion_pixels &&
+	    hi > config_.hand_end_motion_ratio * lo)
 		distal = moving[1] > moving[0] ? 1 : 0;
 	else if (std::abs(st) > 0.5)
 		distal = st > 0 ? 0 : 1; // smaller y
 	else
 		distal = std::abs(all.cx + ct * tmax - face.face.cx) <
-				 std::abs(all.cx + ct * tmin - face.face.cx)
-			     ? 1
-			     : 0;
+					 std::abs(all.cx + ct * tmin - face.face.cx)
+				 ? 1
+				 : 0;
 	return end[distal].n >= 1 && ellipse_from_moments(end[distal], config_.ellipse_scale, out);
 }
 
@@ -287,11 +292,10 @@ bool HandTracker::match_template(Hand &h, const Ellipse &predicted, const cv::Ma
 		return false;
 	const int tw = h.templ.cols, th = h.templ.rows;
 	const int margin = std::max(tw, th) / 2;
-	const cv::Rect window =
-	    cv::Rect(cvRound(predicted.cx - h.centre_in_templ.x) - margin,
-		     cvRound(predicted.cy - h.centre_in_templ.y) - margin, tw + 2 * margin,
-		     th + 2 * margin) &
-	    cv::Rect(0, 0, grey.cols, grey.rows);
+	const cv::Rect window = cv::Rect(cvRound(predicted.cx - h.centre_in_templ.x) - margin,
+					 cvRound(predicted.cy - h.centre_in_templ.y) - margin,
+					 tw + 2 * margin, th + 2 * margin) &
+				cv::Rect(0, 0, grey.cols, grey.rows);
 	if (window.width < tw || window.height < th)
 		return false;
 	cv::matchTemplate(grey(window), h.templ, match_scores_, cv::TM_CCOEFF_NORMED);
@@ -305,7 +309,8 @@ bool HandTracker::match_template(Hand &h, const Ellipse &predicted, const cv::Ma
 }
 
 void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clusters,
-			 const Association &a, const std::array<std::optional<Ellipse>, 2> &predicted,
+			 const Association &a,
+			 const std::array<std::optional<Ellipse>, 2> &predicted,
 			 const FaceZone *face, const cv::Mat *motion, const cv::Mat *grey)
 {
 	for (int i = 0; i < 2; ++i) {
@@ -332,10 +337,10 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 				// from before the merge instead, and keep the hand's shape.
 				const double k = config_.merge_momentum;
 				const cv::Rect &b = clusters[ci].box;
-				e.cx = std::clamp(k * predicted[i]->cx + (1 - k) * e.cx, double(b.x),
-						  double(b.x + b.width - 1));
-				e.cy = std::clamp(k * predicted[i]->cy + (1 - k) * e.cy, double(b.y),
-						  double(b.y + b.height - 1));
+				e.cx = std::clamp(k * predicted[i]->cx + (1 - k) * e.cx,
+						  double(b.x), double(b.x + b.width - 1));
+				e.cy = std::clamp(k * predicted[i]->cy + (1 - k) * e.cy,
+						  double(b.y), double(b.y + b.height - 1));
 				e.alpha = h.ellipse.alpha;
 				e.beta = h.ellipse.beta;
 				e.theta = h.ellipse.theta;
@@ -346,8 +351,8 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 			// The hypothesis keeps the whole cluster part (a steadier
 			// prediction); the reported hand is its distal end.
 			if (config_.hand_end_of_arm && face)
-				hand_end(i, clusters[ci], labels, e, predicted, a.cluster[1 - i] == ci,
-					 *face, motion, h.reported);
+				hand_end(i, clusters[ci], labels, e, predicted,
+					 a.cluster[1 - i] == ci, *face, motion, h.reported);
 		} else if (++h.missed >= config_.lost_after_frames) {
 			h.active = false;
 			h.history = 0;

@@ -28,8 +28,10 @@
 #include <sstream>
 #include <system_error>
 
-namespace handtrack {
-namespace {
+namespace handtrack
+{
+namespace
+{
 
 namespace fs = std::filesystem;
 
@@ -71,7 +73,10 @@ std::string fixed(double v, int decimals)
 	return s.str();
 }
 
-std::string quoted(const std::string &path) { return "'" + path + "'"; }
+std::string quoted(const std::string &path)
+{
+	return "'" + path + "'";
+}
 
 // Recomputed here rather than calling ClipScore::mean_lambda() so the report links without
 // evaluation.cpp; the rule is the one evaluation.hpp documents.
@@ -144,7 +149,10 @@ std::string alt_text(const std::string &s)
 	return out;
 }
 
-cv::Point fx(cv::Point2d p) { return {cvRound(p.x * kShiftScale), cvRound(p.y * kShiftScale)}; }
+cv::Point fx(cv::Point2d p)
+{
+	return {cvRound(p.x * kShiftScale), cvRound(p.y * kShiftScale)};
+}
 
 int text_width(const std::string &t, double scale, int thickness)
 {
@@ -290,7 +298,9 @@ cv::Mat draw_lambda_chart(const std::vector<ClipScore> &clips)
 			const HandScore &hs = c.hands[h];
 			if (hs.evaluated <= 0) {
 				labels.push_back({std::string(kHandName[h]) + ": no labels",
-						  {left + 4, by + 8}, kMuted, row_bg});
+						  {left + 4, by + 8},
+						  kMuted,
+						  row_bg});
 				continue;
 			}
 			double v = hs.lambda();
@@ -362,10 +372,9 @@ void draw_band(cv::Mat &img, const Panel &p, const Series &s, double radius)
 		bool next = f + 1 < s.size() && s[f + 1];
 		bool prev = f > 0 && s[f - 1];
 		if (next) {
-			cv::Point quad[4] = {fx(p.at(f, *s[f] + radius)),
-					     fx(p.at(f + 1, *s[f + 1] + radius)),
-					     fx(p.at(f + 1, *s[f + 1] - radius)),
-					     fx(p.at(f, *s[f] - radius))};
+			cv::Point quad[4] = {
+				fx(p.at(f, *s[f] + radius)), fx(p.at(f + 1, *s[f + 1] + radius)),
+				fx(p.at(f + 1, *s[f + 1] - radius)), fx(p.at(f, *s[f] - radius))};
 			cv::fillConvexPoly(img, quad, 4, kBand, cv::LINE_8, kShift);
 		} else if (!prev) {
 			cv::Point2d a = p.at(f, *s[f] + radius), b = p.at(f, *s[f] - radius);
@@ -400,7 +409,7 @@ cv::Mat draw_trajectory(const ClipScore &c)
 				   cv::Rect(left, 278, right - left, 165)};
 	const char *const comp_name[2] = {"x (px)", "y (px)"};
 	const size_t frames =
-	    std::max({size_t(std::max(c.frames, 0)), c.estimates.size(), c.labels.size()});
+		std::max({size_t(std::max(c.frames, 0)), c.estimates.size(), c.labels.size()});
 	const double radius = std::isfinite(c.radius) && c.radius > 0.0 ? c.radius : 0.0;
 
 	cv::Mat img(height, width, CV_8UC3, kWhite);

@@ -5,7 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
-namespace handtrack {
+namespace handtrack
+{
 
 SkinModel::SkinModel(const SkinConfig &config) : config_(config) {}
 
@@ -28,14 +29,16 @@ void SkinModel::accumulate(const cv::Mat &hsv, const cv::Mat &mask, cv::Mat &his
 				continue;
 			if (p[x][2] < config_.min_value || p[x][1] < config_.min_saturation)
 				continue;
-			const int hb = std::min(config_.hue_bins - 1, p[x][0] * config_.hue_bins / 180);
+			const int hb =
+				std::min(config_.hue_bins - 1, p[x][0] * config_.hue_bins / 180);
 			const int sb = p[x][1] * config_.sat_bins / 256;
 			hist.at<float>(hb, sb) += 1.0f;
 		}
 	}
 }
 
-namespace {
+namespace
+{
 
 // Smooths a hue x saturation histogram; hue wraps around (red is at both ends).
 void blur_histogram(cv::Mat &hist, double sigma)

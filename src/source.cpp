@@ -5,18 +5,21 @@
 #include <chrono>
 #include <filesystem>
 
-namespace handtrack {
+namespace handtrack
+{
 
-namespace {
+namespace
+{
 
 std::int64_t steady_now_ns()
 {
 	return std::chrono::duration_cast<std::chrono::nanoseconds>(
-		   std::chrono::steady_clock::now().time_since_epoch())
-	    .count();
+		       std::chrono::steady_clock::now().time_since_epoch())
+		.count();
 }
 
-class FileSource : public FrameSource {
+class FileSource : public FrameSource
+{
 public:
 	bool open(const std::string &path, std::string *error)
 	{
@@ -34,7 +37,8 @@ public:
 		fps_ = cap_.get(cv::CAP_PROP_FPS);
 		if (!(fps_ > 0.0))
 			fps_ = 30.0;
-		size_ = {int(cap_.get(cv::CAP_PROP_FRAME_WIDTH)), int(cap_.get(cv::CAP_PROP_FRAME_HEIGHT))};
+		size_ = {int(cap_.get(cv::CAP_PROP_FRAME_WIDTH)),
+			 int(cap_.get(cv::CAP_PROP_FRAME_HEIGHT))};
 		count_ = long(cap_.get(cv::CAP_PROP_FRAME_COUNT));
 		return true;
 	}
@@ -61,7 +65,8 @@ private:
 	std::int64_t seq_ = 0;
 };
 
-class SyntheticSource : public FrameSource {
+class SyntheticSource : public FrameSource
+{
 public:
 	explicit SyntheticSource(std::string_view scene) : scene_(scene) {}
 	bool read(cv::Mat &bgr, FrameInfo &info) override

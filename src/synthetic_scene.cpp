@@ -13,9 +13,11 @@
 #include <sstream>
 #include <stdexcept>
 
-namespace handtrack {
+namespace handtrack
+{
 
-namespace {
+namespace
+{
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDesignWidth = 640.0;
@@ -52,7 +54,10 @@ cv::Point fixed_point(cv::Point2d p)
 {
 	return {cvRound(p.x * kFixedOne), cvRound(p.y * kFixedOne)};
 }
-int fixed_length(double v) { return std::max(1, cvRound(v * kFixedOne)); }
+int fixed_length(double v)
+{
+	return std::max(1, cvRound(v * kFixedOne));
+}
 
 double smoothstep(double t)
 {
@@ -91,7 +96,7 @@ double hash_noise(std::uint32_t h, int byte, double amplitude)
 cv::Mat smooth_noise(cv::Size size, double cell, cv::RNG &rng, double stretch = 1.0)
 {
 	const cv::Size grid(std::max(2, cvCeil(size.width / cell) + 1),
-		std::max(2, cvCeil(size.height / (cell * stretch)) + 1));
+			    std::max(2, cvCeil(size.height / (cell * stretch)) + 1));
 	cv::Mat coarse(grid, CV_32F);
 	rng.fill(coarse, cv::RNG::NORMAL, 0.0, 1.0);
 	cv::Mat fine;
@@ -105,38 +110,43 @@ cv::Vec3b to_pixel(const cv::Vec3d &bgr)
 		cv::saturate_cast<uchar>(bgr[2])};
 }
 
-cv::Scalar to_scalar(const cv::Vec3d &bgr) { return {bgr[0], bgr[1], bgr[2]}; }
+cv::Scalar to_scalar(const cv::Vec3d &bgr)
+{
+	return {bgr[0], bgr[1], bgr[2]};
+}
 
 // A segment with round ends whose radius may change along it (a limb or a finger), drawn
 // as a convex quadrilateral plus two discs.
 void draw_capsule(cv::Mat &img, cv::Point2d a, cv::Point2d b, double radius_a, double radius_b,
-	const cv::Scalar &colour)
+		  const cv::Scalar &colour)
 {
 	const cv::Point2d along = b - a;
 	const double length = std::hypot(along.x, along.y);
 	if (length > 1e-6) {
 		const cv::Point2d normal(-along.y / length, along.x / length);
-		const std::array<cv::Point, 4> corners{fixed_point(a + normal * radius_a),
-			fixed_point(b + normal * radius_b), fixed_point(b - normal * radius_b),
-			fixed_point(a - normal * radius_a)};
+		const std::array<cv::Point, 4> corners{
+			fixed_point(a + normal * radius_a), fixed_point(b + normal * radius_b),
+			fixed_point(b - normal * radius_b), fixed_point(a - normal * radius_a)};
 		cv::fillConvexPoly(img, corners.data(), 4, colour, cv::LINE_8, kShift);
 	}
-	cv::circle(img, fixed_point(a), fixed_length(radius_a), colour, cv::FILLED, cv::LINE_8, kShift);
-	cv::circle(img, fixed_point(b), fixed_length(radius_b), colour, cv::FILLED, cv::LINE_8, kShift);
+	cv::circle(img, fixed_point(a), fixed_length(radius_a), colour, cv::FILLED, cv::LINE_8,
+		   kShift);
+	cv::circle(img, fixed_point(b), fixed_length(radius_b), colour, cv::FILLED, cv::LINE_8,
+		   kShift);
 }
 
 void draw_ellipse(cv::Mat &img, cv::Point2d centre, cv::Size2d half_axes, double angle_deg,
-	const cv::Scalar &colour, int thickness = cv::FILLED, int line_type = cv::LINE_8,
-	double start_deg = 0.0, double end_deg = 360.0)
+		  const cv::Scalar &colour, int thickness = cv::FILLED, int line_type = cv::LINE_8,
+		  double start_deg = 0.0, double end_deg = 360.0)
 {
 	cv::ellipse(img, fixed_point(centre),
-		cv::Size(fixed_length(half_axes.width), fixed_length(half_axes.height)), angle_deg,
-		start_deg, end_deg, colour, thickness, line_type, kShift);
+		    cv::Size(fixed_length(half_axes.width), fixed_length(half_axes.height)),
+		    angle_deg, start_deg, end_deg, colour, thickness, line_type, kShift);
 }
 
 // Fills masked pixels with cloth: the colour, large soft folds and fine weave noise.
 void paint_cloth(cv::Mat &bgr, const cv::Mat &mask, const cv::Vec3d &colour, const cv::Mat &folds,
-	int seed)
+		 int seed)
 {
 	for (int y = 0; y < bgr.rows; ++y) {
 		const uchar *m = mask.ptr<uchar>(y);
@@ -146,7 +156,8 @@ void paint_cloth(cv::Mat &bgr, const cv::Mat &mask, const cv::Vec3d &colour, con
 			if (!m[x])
 				continue;
 			const std::uint32_t h = hash_xyz(x, y, seed);
-			const double light = 1.0 + 0.03 * std::clamp(static_cast<double>(f[x]), -2.0, 2.0);
+			const double light =
+				1.0 + 0.03 * std::clamp(static_cast<double>(f[x]), -2.0, 2.0);
 			const double weave = hash_noise(h, 0, 4.0);
 			out[x] = to_pixel(colour * light + cv::Vec3d(weave, weave, weave));
 		}
@@ -163,7 +174,8 @@ void paint_skin(cv::Mat &bgr, const cv::Mat &mask, const cv::Mat &shade, const c
 		cv::Vec3b *out = bgr.ptr<cv::Vec3b>(y);
 		for (int x = 0; x < bgr.cols; ++x) {
 			if (m[x])
-				out[x] = to_pixel((kSkin + cv::Vec3d(t[x])) * static_cast<double>(s[x]));
+				out[x] = to_pixel((kSkin + cv::Vec3d(t[x])) *
+						  static_cast<double>(s[x]));
 		}
 	}
 }
@@ -181,11 +193,14 @@ cv::Mat make_skin_texture(cv::Size size, double pixels_per_unit, cv::RNG &rng)
 		cv::Vec3f *out = texture.ptr<cv::Vec3f>(y);
 		for (int x = 0; x < size.width; ++x) {
 			const std::uint32_t h = hash_xyz(x, y, 0x5c1);
-			const double light = 0.045 * std::clamp(static_cast<double>(b[x]), -2.0, 2.0);
-			const double redness = 3.0 * std::clamp(static_cast<double>(t[x]), -2.0, 2.0);
+			const double light =
+				0.045 * std::clamp(static_cast<double>(b[x]), -2.0, 2.0);
+			const double redness =
+				3.0 * std::clamp(static_cast<double>(t[x]), -2.0, 2.0);
 			for (int c = 0; c < 3; ++c) {
 				const double grain = hash_noise(h, c, 4.0);
-				out[x][c] = static_cast<float>(kSkin[c] * light + grain + (c == 2 ? redness : 0.0));
+				out[x][c] = static_cast<float>(kSkin[c] * light + grain +
+							       (c == 2 ? redness : 0.0));
 			}
 		}
 	}
@@ -195,9 +210,9 @@ cv::Mat make_skin_texture(cv::Size size, double pixels_per_unit, cv::RNG &rng)
 // ---- the hands ----
 
 struct HandRaster {
-	cv::Mat mask;  // CV_8U canvas, 255 on the hand
-	cv::Mat shade; // CV_32F canvas, multiplies the skin tone
-	cv::Point origin; // the canvas' top-left pixel in the frame
+	cv::Mat mask;         // CV_8U canvas, 255 on the hand
+	cv::Mat shade;        // CV_32F canvas, multiplies the skin tone
+	cv::Point origin;     // the canvas' top-left pixel in the frame
 	cv::Point2d centroid; // of the whole mask, frame pixels
 	cv::Point2d wrist;    // frame pixels
 	double wrist_radius = 0.0;
@@ -218,8 +233,8 @@ HandRaster draw_hand(cv::Point2d palm_px, double tilt, double px, int mirror)
 	const double side = mirror;
 	const cv::Scalar on(255);
 
-	draw_ellipse(hand.mask, palm, {kPalmHalfWidth * px, kPalmHalfHeight * px}, tilt * 180.0 / kPi,
-		on);
+	draw_ellipse(hand.mask, palm, {kPalmHalfWidth * px, kPalmHalfHeight * px},
+		     tilt * 180.0 / kPi, on);
 	// Index to little finger; they fan out a little and touch at the base.
 	constexpr std::array<double, 4> kFingerLength{25.0, 28.0, 26.0, 20.0};
 	constexpr double kFingerRadius = 4.7;
@@ -230,7 +245,7 @@ HandRaster draw_hand(cv::Point2d palm_px, double tilt, double px, int mirror)
 		direction[j] = up * std::cos(fan) + across * std::sin(fan);
 		base[j] = palm + (up * 12.0 + across * lateral) * px;
 		draw_capsule(hand.mask, base[j], base[j] + direction[j] * (kFingerLength[j] * px),
-			kFingerRadius * px, kFingerRadius * px * 0.92, on);
+			     kFingerRadius * px, kFingerRadius * px * 0.92, on);
 	}
 	const cv::Point2d thumb_base = palm + (across * (side * 11.0) - up * 8.0) * px;
 	const cv::Point2d thumb_knuckle = palm + (across * (side * 24.0) + up * 3.0) * px;
@@ -245,10 +260,10 @@ HandRaster draw_hand(cv::Point2d palm_px, double tilt, double px, int mirror)
 		const cv::Point2d dir = (direction[j] + direction[j + 1]) * 0.5;
 		const double length = 0.8 * std::min(kFingerLength[j], kFingerLength[j + 1]);
 		cv::line(hand.shade, fixed_point(start), fixed_point(start + dir * (length * px)),
-			cv::Scalar(0.84), std::max(1, cvRound(0.9 * px)), cv::LINE_8, kShift);
+			 cv::Scalar(0.84), std::max(1, cvRound(0.9 * px)), cv::LINE_8, kShift);
 	}
 	draw_ellipse(hand.shade, palm + up * (6.0 * px), {14.0 * px, 9.0 * px}, tilt * 180.0 / kPi,
-		cv::Scalar(0.88), std::max(1, cvRound(1.1 * px)), cv::LINE_8, 200.0, 320.0);
+		     cv::Scalar(0.88), std::max(1, cvRound(1.1 * px)), cv::LINE_8, 200.0, 320.0);
 	cv::Mat distance;
 	cv::distanceTransform(hand.mask, distance, cv::DIST_L2, 3);
 	const double rim = 3.0 * px;
@@ -261,7 +276,7 @@ HandRaster draw_hand(cv::Point2d palm_px, double tilt, double px, int mirror)
 
 	const cv::Moments moments = cv::moments(hand.mask, true);
 	hand.centroid = cv::Point2d(hand.origin) +
-		cv::Point2d(moments.m10 / moments.m00, moments.m01 / moments.m00);
+			cv::Point2d(moments.m10 / moments.m00, moments.m01 / moments.m00);
 	hand.wrist = palm_px - up * ((kPalmHalfHeight - 6.0) * px);
 	hand.wrist_radius = kWristRadius * px;
 	return hand;
@@ -308,7 +323,7 @@ cv::Mat draw_sleeve(cv::Mat &bgr, cv::Point2d elbow, const HandRaster &hand, dou
 	// A thin dark seam around the sleeve keeps the forearm visible against the shirt.
 	const double seam = 1.4 * px;
 	draw_capsule(mask, elbow, hand.wrist, elbow_radius + seam, hand.wrist_radius + seam,
-		cv::Scalar(255));
+		     cv::Scalar(255));
 	cv::Mat cloth = cv::Mat::zeros(bgr.size(), CV_8U);
 	draw_capsule(cloth, elbow, hand.wrist, elbow_radius, hand.wrist_radius, cv::Scalar(255));
 	cv::Mat cuff = cv::Mat::zeros(bgr.size(), CV_8U);
@@ -316,7 +331,7 @@ cv::Mat draw_sleeve(cv::Mat &bgr, cv::Point2d elbow, const HandRaster &hand, dou
 	const double length = std::max(1e-6, std::hypot(along.x, along.y));
 	const cv::Point2d cuff_start = hand.wrist - along * (std::min(length, 9.0 * px) / length);
 	draw_capsule(cuff, cuff_start, hand.wrist, hand.wrist_radius, hand.wrist_radius,
-		cv::Scalar(255));
+		     cv::Scalar(255));
 	for (int y = 0; y < bgr.rows; ++y) {
 		const uchar *m = mask.ptr<uchar>(y);
 		const uchar *inner = cloth.ptr<uchar>(y);
@@ -356,7 +371,7 @@ std::optional<std::filesystem::path> find_rwth_file()
 	candidates.emplace_back(std::filesystem::path("../shared/data") / kRwthRelative);
 #ifdef HANDTRACK_SOURCE_DIR
 	candidates.emplace_back(std::filesystem::path(HANDTRACK_SOURCE_DIR) / "../shared/data" /
-		kRwthRelative);
+				kRwthRelative);
 #endif
 	for (const std::filesystem::path &candidate : candidates) {
 		std::error_code error;
@@ -376,8 +391,8 @@ std::optional<RecordedMotion> read_rwth_video(const std::filesystem::path &file)
 	std::string line;
 	if (!in || !std::getline(in, line))
 		return std::nullopt;
-	const std::array<std::string, 8> wanted{"video", "frame", "right-x", "right-y", "left-x",
-		"left-y", "nose-x", "nose-y"};
+	const std::array<std::string, 8> wanted{"video",  "frame",  "right-x", "right-y",
+						"left-x", "left-y", "nose-x",  "nose-y"};
 	std::array<int, 8> column{};
 	column.fill(-1);
 	{
@@ -400,7 +415,8 @@ std::optional<RecordedMotion> read_rwth_video(const std::filesystem::path &file)
 		std::string field;
 		while (std::getline(row, field, ','))
 			fields.push_back(field);
-		if (static_cast<int>(fields.size()) <= *std::max_element(column.begin(), column.end()))
+		if (static_cast<int>(fields.size()) <=
+		    *std::max_element(column.begin(), column.end()))
 			continue;
 		if (fields[column[0]] != kRwthVideo)
 			continue;
@@ -416,7 +432,7 @@ std::optional<RecordedMotion> read_rwth_video(const std::filesystem::path &file)
 	if (rows.size() < 60)
 		return std::nullopt;
 	std::sort(rows.begin(), rows.end(),
-		[](const auto &a, const auto &b) { return a.first < b.first; });
+		  [](const auto &a, const auto &b) { return a.first < b.first; });
 	RecordedMotion motion;
 	for (const auto &[frame, v] : rows) {
 		motion.right.emplace_back(v[0], v[1]);
@@ -451,7 +467,7 @@ std::vector<cv::Point2d> smooth_over_time(const std::vector<cv::Point2d> &track,
 // highest hand stays below the chin (the face must stay detectable) and the resting hands
 // sit low on the chest, and centred on the signing space.
 void map_recording(const RecordedMotion &raw, std::vector<cv::Point2d> &right,
-	std::vector<cv::Point2d> &left)
+		   std::vector<cv::Point2d> &left)
 {
 	const std::vector<cv::Point2d> r = smooth_over_time(raw.right, 1.5);
 	const std::vector<cv::Point2d> l = smooth_over_time(raw.left, 1.5);
@@ -467,7 +483,8 @@ void map_recording(const RecordedMotion &raw, std::vector<cv::Point2d> &right,
 	const double scale = (kLowest - kHighest) / std::max(1.0, bottom - top);
 	auto place = [&](cv::Point2d hand, cv::Point2d at_nose) {
 		const cv::Point2d offset = hand - at_nose;
-		return cv::Point2d(std::clamp(kFaceCentre.x + (offset.x - mid_x) * scale, 60.0, 580.0),
+		return cv::Point2d(
+			std::clamp(kFaceCentre.x + (offset.x - mid_x) * scale, 60.0, 580.0),
 			kHighest + (offset.y - top) * scale);
 	};
 	right.clear();
@@ -488,9 +505,9 @@ void fallback_motion(std::vector<cv::Point2d> &right, std::vector<cv::Point2d> &
 		const double phase = 2.0 * kPi * t / kFrames;
 		const double lift = smoothstep(t / 15.0) * smoothstep((kFrames - 1 - t) / 15.0);
 		right.emplace_back(320.0 - 90.0 * std::cos(phase) + 15.0 * std::sin(3.0 * phase),
-			410.0 - lift * (110.0 + 25.0 * std::sin(2.0 * phase)));
+				   410.0 - lift * (110.0 + 25.0 * std::sin(2.0 * phase)));
 		left.emplace_back(320.0 + 85.0 * std::cos(phase) - 12.0 * std::sin(2.0 * phase),
-			415.0 - lift * (80.0 - 20.0 * std::cos(3.0 * phase)));
+				  415.0 - lift * (80.0 - 20.0 * std::cos(3.0 * phase)));
 	}
 }
 
@@ -499,9 +516,10 @@ std::string rwth_description()
 	const std::optional<std::filesystem::path> file = find_rwth_file();
 	if (file && read_rwth_video(*file))
 		return std::string("real human hand motion: RWTH-BOSTON-104 video ") + kRwthVideo +
-			" from " + file->string() + " (hands cross; right hand in front)";
-	return "FALLBACK built-in smooth trajectory with a crossing: " + std::string(kRwthRelative) +
-		" not found under $HANDTRACK_DATA, ./../shared/data or the source tree";
+		       " from " + file->string() + " (hands cross; right hand in front)";
+	return "FALLBACK built-in smooth trajectory with a crossing: " +
+	       std::string(kRwthRelative) +
+	       " not found under $HANDTRACK_DATA, ./../shared/data or the source tree";
 }
 
 // ---- scene table ----
@@ -543,14 +561,14 @@ cv::Point2d basic_left(int t)
 } // namespace
 
 struct SyntheticScene::HandPose {
-	cv::Point2d palm; // design units
-	double tilt = 0.0; // radians; positive turns the fingers towards the image's right
+	cv::Point2d palm;   // design units
+	double tilt = 0.0;  // radians; positive turns the fingers towards the image's right
 	double scale = 1.0; // above 1 when the hand comes towards the camera
 };
 
 struct SyntheticScene::FramePlan {
 	std::array<HandPose, 2> hands; // [0] right, [1] left
-	int front = 0; // the hand drawn last, over the other
+	int front = 0;                 // the hand drawn last, over the other
 	double gain = 1.0;
 	HeadView view = HeadView::Frontal;
 	std::optional<cv::Point2d> ball; // the distractor's centre, design units
@@ -559,18 +577,23 @@ struct SyntheticScene::FramePlan {
 const std::vector<SceneInfo> &SyntheticScene::scenes()
 {
 	static const std::vector<SceneInfo> list{
-		{"basic", "both hands loop gently at chest height, well apart; the reference scene"},
-		{"crossing", "the hands cross in front of the chest, swap image sides and cross back "
-			"(two crossings, partial overlap while passing)"},
-		{"occlusion", "the right hand comes towards the camera and passes in front of the left, "
-			"hiding it completely for several frames"},
-		{"still", "the right hand is held perfectly still for the first 60 frames (2 s) while "
-			"the left moves; then it moves too"},
+		{"basic",
+		 "both hands loop gently at chest height, well apart; the reference scene"},
+		{"crossing",
+		 "the hands cross in front of the chest, swap image sides and cross back "
+		 "(two crossings, partial overlap while passing)"},
+		{"occlusion",
+		 "the right hand comes towards the camera and passes in front of the left, "
+		 "hiding it completely for several frames"},
+		{"still",
+		 "the right hand is held perfectly still for the first 60 frames (2 s) while "
+		 "the left moves; then it moves too"},
 		{"distractor", "a skin-coloured ball moves through the background beside the head, "
-			"away from the hands"},
+			       "away from the hands"},
 		{"illumination", "global brightness drifts slowly by +-20% while the hands loop"},
-		{"face_turn", "the head turns away (profile, back of the head) for 20 frames in the "
-			"middle; face_frontal is false there"},
+		{"face_turn",
+		 "the head turns away (profile, back of the head) for 20 frames in the "
+		 "middle; face_frontal is false there"},
 		{"rwth", rwth_description()},
 	};
 	return list;
@@ -585,7 +608,8 @@ bool SyntheticScene::exists(std::string_view name, std::string *error)
 		std::string valid;
 		for (const SceneEntry &entry : kSceneTable)
 			valid += (valid.empty() ? "" : ", ") + std::string(entry.name);
-		*error = "unknown synthetic scene '" + std::string(name) + "'; valid scenes: " + valid;
+		*error = "unknown synthetic scene '" + std::string(name) +
+			 "'; valid scenes: " + valid;
 	}
 	return false;
 }
@@ -605,7 +629,7 @@ SyntheticScene::SyntheticScene(std::string_view name, cv::Size size) : name_(nam
 	}
 	scale_ = std::min(size.width / kDesignWidth, size.height / kDesignHeight);
 	origin_ = cv::Point2d((size.width - kDesignWidth * scale_) / 2.0,
-		(size.height - kDesignHeight * scale_) / 2.0);
+			      (size.height - kDesignHeight * scale_) / 2.0);
 
 	if (kind_ == Kind::Rwth) {
 		std::optional<RecordedMotion> recording;
@@ -643,30 +667,35 @@ void SyntheticScene::render_backgrounds()
 			for (int x = 0; x < size.width; ++x) {
 				const double design_x = (x - origin_.x) / px;
 				const double stripes = 5.0 * std::cos(2.0 * kPi * design_x / 48.0);
-				const double tone = std::clamp(static_cast<double>(t[x]), -2.5, 2.5);
-				const double blotch = std::clamp(static_cast<double>(b[x]), -2.5, 2.5);
+				const double tone =
+					std::clamp(static_cast<double>(t[x]), -2.5, 2.5);
+				const double blotch =
+					std::clamp(static_cast<double>(b[x]), -2.5, 2.5);
 				const double blue = 152.0 + 12.0 * blotch + 4.0 * tone + stripes;
-				out[x] = to_pixel({blue, blue - 10.0 - 3.0 * tone, blue - 27.0 - 3.0 * tone});
+				out[x] = to_pixel(
+					{blue, blue - 10.0 - 3.0 * tone, blue - 27.0 - 3.0 * tone});
 			}
 		}
 		auto rect = [&](double x0, double y0, double x1, double y1, cv::Scalar colour) {
 			const cv::Point2d a = to_pixels({x0, y0}), b = to_pixels({x1, y1});
-			cv::rectangle(background_, cv::Rect(cv::Point(cvRound(a.x), cvRound(a.y)),
-				cv::Point(cvRound(b.x), cvRound(b.y))), colour, cv::FILLED);
+			cv::rectangle(background_,
+				      cv::Rect(cv::Point(cvRound(a.x), cvRound(a.y)),
+					       cv::Point(cvRound(b.x), cvRound(b.y))),
+				      colour, cv::FILLED);
 		};
 		rect(-400.0, 196.0, 1040.0, 203.0, {128, 122, 116}); // rail behind the shoulders
 		rect(18.0, -100.0, 36.0, 580.0, {102, 104, 100});    // door frame
 		rect(36.0, -100.0, 40.0, 580.0, {70, 72, 70});
-		rect(476.0, 38.0, 604.0, 152.0, {58, 58, 60});       // picture frame
-		rect(484.0, 46.0, 596.0, 144.0, {205, 176, 128});    // its sky
-		const std::array<cv::Point, 4> hill{fixed_point(to_pixels({484, 144})),
-			fixed_point(to_pixels({484, 104})), fixed_point(to_pixels({560, 92})),
-			fixed_point(to_pixels({596, 144}))};
-		cv::fillConvexPoly(background_, hill.data(), 4, cv::Scalar(70, 128, 66), cv::LINE_AA,
-			kShift);
+		rect(476.0, 38.0, 604.0, 152.0, {58, 58, 60});    // picture frame
+		rect(484.0, 46.0, 596.0, 144.0, {205, 176, 128}); // its sky
+		const std::array<cv::Point, 4> hill{
+			fixed_point(to_pixels({484, 144})), fixed_point(to_pixels({484, 104})),
+			fixed_point(to_pixels({560, 92})), fixed_point(to_pixels({596, 144}))};
+		cv::fillConvexPoly(background_, hill.data(), 4, cv::Scalar(70, 128, 66),
+				   cv::LINE_AA, kShift);
 		// A white cloud: a yellow sun would sit too close to the skin hue.
 		draw_ellipse(background_, to_pixels({522, 68}), cv::Size2d(16.0, 7.0) * px, 0.0,
-			cv::Scalar(238, 238, 234), cv::FILLED, cv::LINE_AA);
+			     cv::Scalar(238, 238, 234), cv::FILLED, cv::LINE_AA);
 	}
 
 	// The person. Cloth first, then neck and head; every part also goes into the mask.
@@ -676,26 +705,29 @@ void SyntheticScene::render_backgrounds()
 	const cv::Mat folds = smooth_noise(size, 16.0 * px, rng, 5.0);
 	{
 		const double bottom = (size.height - origin_.y) / px + 10.0;
-		const std::vector<cv::Point2d> outline{{300, 198}, {262, 204}, {220, 214}, {190, 230},
-			{172, 254}, {164, bottom}, {476, bottom}, {468, 254}, {450, 230}, {420, 214},
-			{378, 204}, {340, 198}};
+		const std::vector<cv::Point2d> outline{{300, 198},    {262, 204}, {220, 214},
+						       {190, 230},    {172, 254}, {164, bottom},
+						       {476, bottom}, {468, 254}, {450, 230},
+						       {420, 214},    {378, 204}, {340, 198}};
 		std::vector<cv::Point> pts;
 		for (const cv::Point2d &p : outline)
 			pts.push_back(fixed_point(to_pixels(p)));
 		cv::Mat torso = cv::Mat::zeros(size, CV_8U);
-		cv::fillPoly(torso, std::vector<std::vector<cv::Point>>{pts}, cv::Scalar(255), cv::LINE_8,
-			kShift);
+		cv::fillPoly(torso, std::vector<std::vector<cv::Point>>{pts}, cv::Scalar(255),
+			     cv::LINE_8, kShift);
 		paint_cloth(background_, torso, kShirt, folds, 11);
 		person_mask_ |= torso;
 
 		// Upper arms beside the torso, with a dark seam so the arm reads as separate.
 		for (const auto &[shoulder, elbow] : {std::pair{kRightShoulder, kRightElbow},
-				std::pair{kLeftShoulder, kLeftElbow}}) {
-			cv::Mat seam = cv::Mat::zeros(size, CV_8U), arm = cv::Mat::zeros(size, CV_8U);
-			draw_capsule(seam, to_pixels(shoulder), to_pixels(elbow), (kUpperArmRadius + 1.6) * px,
-				(kUpperArmRadius + 1.6) * px, cv::Scalar(255));
-			draw_capsule(arm, to_pixels(shoulder), to_pixels(elbow), kUpperArmRadius * px,
-				kUpperArmRadius * px, cv::Scalar(255));
+						      std::pair{kLeftShoulder, kLeftElbow}}) {
+			cv::Mat seam = cv::Mat::zeros(size, CV_8U),
+				arm = cv::Mat::zeros(size, CV_8U);
+			draw_capsule(seam, to_pixels(shoulder), to_pixels(elbow),
+				     (kUpperArmRadius + 1.6) * px, (kUpperArmRadius + 1.6) * px,
+				     cv::Scalar(255));
+			draw_capsule(arm, to_pixels(shoulder), to_pixels(elbow),
+				     kUpperArmRadius * px, kUpperArmRadius * px, cv::Scalar(255));
 			paint_cloth(background_, seam, kShirt * 0.6, folds, 12);
 			paint_cloth(background_, arm, kSleeve, folds, 13);
 			person_mask_ |= seam;
@@ -711,8 +743,10 @@ void SyntheticScene::render_backgrounds()
 			cv::Vec3b *out = bgr.ptr<cv::Vec3b>(y);
 			for (int x = 0; x < size.width; ++x)
 				if (m[x])
-					out[x] = to_pixel(kHair * (1.0 + 0.18 * std::clamp(
-						static_cast<double>(g[x]), -2.0, 2.0)));
+					out[x] = to_pixel(
+						kHair *
+						(1.0 + 0.18 * std::clamp(static_cast<double>(g[x]),
+									 -2.0, 2.0)));
 		}
 	};
 	auto ellipse_mask = [&](cv::Point2d centre, cv::Size2d half_axes) {
@@ -724,26 +758,27 @@ void SyntheticScene::render_backgrounds()
 	// Neck, with the chin's shadow at its top, and the round neckline of the shirt.
 	cv::Mat neck = cv::Mat::zeros(size, CV_8U);
 	{
-		const std::array<cv::Point, 4> corners{fixed_point(to_pixels({299, 140})),
-			fixed_point(to_pixels({341, 140})), fixed_point(to_pixels({343, 206})),
-			fixed_point(to_pixels({297, 206}))};
+		const std::array<cv::Point, 4> corners{
+			fixed_point(to_pixels({299, 140})), fixed_point(to_pixels({341, 140})),
+			fixed_point(to_pixels({343, 206})), fixed_point(to_pixels({297, 206}))};
 		cv::fillConvexPoly(neck, corners.data(), 4, cv::Scalar(255), cv::LINE_8, kShift);
-		draw_ellipse(neck, to_pixels({320, 201}), cv::Size2d(23, 12) * px, 0.0, cv::Scalar(255),
-			cv::FILLED, cv::LINE_8, 0.0, 180.0);
+		draw_ellipse(neck, to_pixels({320, 201}), cv::Size2d(23, 12) * px, 0.0,
+			     cv::Scalar(255), cv::FILLED, cv::LINE_8, 0.0, 180.0);
 	}
 	cv::Mat neck_shade(size, CV_32F, cv::Scalar(0.86));
 	draw_ellipse(neck_shade, to_pixels({320, 164}), cv::Size2d(30, 12) * px, 0.0,
-		cv::Scalar(0.66));
+		     cv::Scalar(0.66));
 	cv::GaussianBlur(neck_shade, neck_shade, cv::Size(), 5.0 * px);
 
 	const cv::Mat back_hair = ellipse_mask({kFaceCentre.x, kFaceCentre.y - 12.0},
-		{kFaceHalfWidth + 6.0, kFaceHalfHeight + 4.0});
+					       {kFaceHalfWidth + 6.0, kFaceHalfHeight + 4.0});
 	const cv::Mat face = ellipse_mask(kFaceCentre, {kFaceHalfWidth, kFaceHalfHeight});
 	// Head region, for blurring and for the turned heads.
 	const cv::Point2d head_tl = to_pixels({kFaceCentre.x - 70.0, kFaceCentre.y - 90.0});
 	const cv::Point2d head_br = to_pixels({kFaceCentre.x + 70.0, kFaceCentre.y + 112.0});
 	const cv::Rect head_box = cv::Rect(cv::Point(cvFloor(head_tl.x), cvFloor(head_tl.y)),
-		cv::Point(cvCeil(head_br.x), cvCeil(head_br.y))) & cv::Rect(cv::Point(), size);
+					   cv::Point(cvCeil(head_br.x), cvCeil(head_br.y))) &
+				  cv::Rect(cv::Point(), size);
 
 	const cv::Mat body = background_.clone();
 	const cv::Mat body_mask = person_mask_.clone();
@@ -758,22 +793,25 @@ void SyntheticScene::render_backgrounds()
 		cv::Mat shade(size, CV_32F, cv::Scalar(1.0));
 		for (const double side : {-1.0, 1.0}) {
 			draw_ellipse(shade, to_pixels({kFaceCentre.x + side * 23.0, 99.0}),
-				cv::Size2d(15.0, 9.5) * px, 0.0, cv::Scalar(0.66));
+				     cv::Size2d(15.0, 9.5) * px, 0.0, cv::Scalar(0.66));
 			cv::line(shade, fixed_point(to_pixels({320.0 + side * 6.5, 104.0})),
-				fixed_point(to_pixels({320.0 + side * 8.5, 123.0})), cv::Scalar(0.86),
-				std::max(1, cvRound(3.0 * px)), cv::LINE_8, kShift);
+				 fixed_point(to_pixels({320.0 + side * 8.5, 123.0})),
+				 cv::Scalar(0.86), std::max(1, cvRound(3.0 * px)), cv::LINE_8,
+				 kShift);
 		}
 		draw_ellipse(shade, to_pixels({320, 129}), cv::Size2d(10.0, 3.5) * px, 0.0,
-			cv::Scalar(0.78));
+			     cv::Scalar(0.78));
 		draw_ellipse(shade, to_pixels({320, 152}), cv::Size2d(11.0, 3.5) * px, 0.0,
-			cv::Scalar(0.88)); // under the lower lip
+			     cv::Scalar(0.88)); // under the lower lip
 		cv::GaussianBlur(shade, shade, cv::Size(), 3.0 * px);
 		// Darker towards the edge of the oval, as a rounded face is.
 		for (int y = head_box.y; y < head_box.y + head_box.height; ++y) {
 			float *s = shade.ptr<float>(y);
 			for (int x = head_box.x; x < head_box.x + head_box.width; ++x) {
-				const cv::Point2d d = (cv::Point2d(x, y) - to_pixels(kFaceCentre)) / px;
-				const double rho = std::hypot(d.x / kFaceHalfWidth, d.y / kFaceHalfHeight);
+				const cv::Point2d d =
+					(cv::Point2d(x, y) - to_pixels(kFaceCentre)) / px;
+				const double rho =
+					std::hypot(d.x / kFaceHalfWidth, d.y / kFaceHalfHeight);
 				const double edge = std::max(0.0, rho - 0.55) / 0.45;
 				s[x] *= static_cast<float>(1.0 - 0.2 * edge * edge);
 			}
@@ -787,23 +825,25 @@ void SyntheticScene::render_backgrounds()
 		for (const double side : {-1.0, 1.0}) {
 			const cv::Point2d eye = to_pixels({kFaceCentre.x + side * 23.0, 100.0});
 			draw_ellipse(bgr, to_pixels({kFaceCentre.x + side * 23.0, 94.0}),
-				cv::Size2d(13.0, 5.0) * px, side * -4.0, brow, std::max(1, cvRound(3.2 * px)),
-				cv::LINE_AA, 195.0, 345.0);
-			draw_ellipse(bgr, eye, cv::Size2d(8.5, 4.2) * px, 0.0, sclera, cv::FILLED, cv::LINE_AA);
-			cv::circle(bgr, fixed_point(eye), fixed_length(3.9 * px), iris, cv::FILLED, cv::LINE_AA,
-				kShift);
+				     cv::Size2d(13.0, 5.0) * px, side * -4.0, brow,
+				     std::max(1, cvRound(3.2 * px)), cv::LINE_AA, 195.0, 345.0);
+			draw_ellipse(bgr, eye, cv::Size2d(8.5, 4.2) * px, 0.0, sclera, cv::FILLED,
+				     cv::LINE_AA);
+			cv::circle(bgr, fixed_point(eye), fixed_length(3.9 * px), iris, cv::FILLED,
+				   cv::LINE_AA, kShift);
 			cv::circle(bgr, fixed_point(eye), fixed_length(1.8 * px), pupil, cv::FILLED,
-				cv::LINE_AA, kShift);
+				   cv::LINE_AA, kShift);
 			draw_ellipse(bgr, eye, cv::Size2d(8.8, 4.4) * px, 0.0, lid,
-				std::max(1, cvRound(1.5 * px)), cv::LINE_AA, 185.0, 355.0);
+				     std::max(1, cvRound(1.5 * px)), cv::LINE_AA, 185.0, 355.0);
 			draw_ellipse(bgr, to_pixels({kFaceCentre.x + side * 5.0, 126.0}),
-				cv::Size2d(2.6, 1.6) * px, side * 20.0, to_scalar(kSkin * 0.45), cv::FILLED,
-				cv::LINE_AA);
+				     cv::Size2d(2.6, 1.6) * px, side * 20.0,
+				     to_scalar(kSkin * 0.45), cv::FILLED, cv::LINE_AA);
 		}
-		draw_ellipse(bgr, to_pixels({320, 143}), cv::Size2d(15.0, 4.6) * px, 0.0, lips, cv::FILLED,
-			cv::LINE_AA);
-		cv::line(bgr, fixed_point(to_pixels({305, 143})), fixed_point(to_pixels({335, 143})),
-			cv::Scalar(52, 50, 100), std::max(1, cvRound(1.4 * px)), cv::LINE_AA, kShift);
+		draw_ellipse(bgr, to_pixels({320, 143}), cv::Size2d(15.0, 4.6) * px, 0.0, lips,
+			     cv::FILLED, cv::LINE_AA);
+		cv::line(bgr, fixed_point(to_pixels({305, 143})),
+			 fixed_point(to_pixels({335, 143})), cv::Scalar(52, 50, 100),
+			 std::max(1, cvRound(1.4 * px)), cv::LINE_AA, kShift);
 		mask |= back_hair | neck | face;
 	};
 
@@ -813,17 +853,19 @@ void SyntheticScene::render_backgrounds()
 		paint_skin(bgr, neck, neck_shade, face_texture);
 		cv::Mat skin = ellipse_mask({328, 110}, {40, 60});
 		const std::array<cv::Point, 3> nose{fixed_point(to_pixels({360, 98})),
-			fixed_point(to_pixels({376, 122})), fixed_point(to_pixels({358, 128}))};
+						    fixed_point(to_pixels({376, 122})),
+						    fixed_point(to_pixels({358, 128}))};
 		cv::fillConvexPoly(skin, nose.data(), 3, cv::Scalar(255), cv::LINE_8, kShift);
 		cv::Mat shade(size, CV_32F, cv::Scalar(0.95));
 		paint_skin(bgr, skin, shade, face_texture);
-		const cv::Mat hair = ellipse_mask({306, 96}, {50, 62}) &
-			~ellipse_mask({348, 122}, {36, 52});
+		const cv::Mat hair =
+			ellipse_mask({306, 96}, {50, 62}) & ~ellipse_mask({348, 122}, {36, 52});
 		paint_hair(bgr, hair);
 		const cv::Mat ear = ellipse_mask({314, 112}, {7, 11});
 		paint_skin(bgr, ear, shade, face_texture);
 		draw_ellipse(bgr, to_pixels({315, 112}), cv::Size2d(3.5, 6.5) * px, 0.0,
-			to_scalar(kSkin * 0.6), std::max(1, cvRound(1.3 * px)), cv::LINE_AA, 250.0, 470.0);
+			     to_scalar(kSkin * 0.6), std::max(1, cvRound(1.3 * px)), cv::LINE_AA,
+			     250.0, 470.0);
 		mask |= skin | hair | ear | neck;
 	};
 
@@ -831,7 +873,8 @@ void SyntheticScene::render_backgrounds()
 	auto render_back = [&](cv::Mat &bgr, cv::Mat &mask) {
 		paint_skin(bgr, neck, neck_shade, face_texture);
 		cv::Mat shade(size, CV_32F, cv::Scalar(0.9));
-		const cv::Mat ears = ellipse_mask({267, 112}, {6, 11}) | ellipse_mask({373, 112}, {6, 11});
+		const cv::Mat ears =
+			ellipse_mask({267, 112}, {6, 11}) | ellipse_mask({373, 112}, {6, 11});
 		paint_skin(bgr, ears, shade, face_texture);
 		const cv::Mat hair =
 			ellipse_mask({320, 104}, {kFaceHalfWidth + 3.0, kFaceHalfHeight + 8.0});
@@ -886,7 +929,8 @@ SyntheticScene::FramePlan SyntheticScene::plan(int t) const
 		const cv::Point2d rest(220.0, 322.0);
 		// Slightly to the left of the hidden hand's centre: its thumb points that way.
 		const cv::Point2d cover = left.palm + cv::Point2d(-8.0, -2.0);
-		const double reach = smoothstep((t - 20.0) / 25.0) * (1.0 - smoothstep((t - 62.0) / 25.0));
+		const double reach =
+			smoothstep((t - 20.0) / 25.0) * (1.0 - smoothstep((t - 62.0) / 25.0));
 		right.palm = rest + (cover - rest) * reach;
 		right.scale = 1.0 + 0.5 * reach;
 		const double own = forearm_tilt(right.palm, kRightElbow);
@@ -904,7 +948,7 @@ SyntheticScene::FramePlan SyntheticScene::plan(int t) const
 			const double start = smoothstep(tau / 20.0);
 			const double w = 2.0 * kPi * tau / 50.0;
 			right.palm = {215.0 + start * 30.0 * std::sin(w),
-				325.0 + start * 20.0 * (1.0 - std::cos(w))};
+				      325.0 + start * 20.0 * (1.0 - std::cos(w))};
 		}
 		break;
 	case Kind::Rwth:
@@ -935,19 +979,21 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 {
 	if (index < 0 || index >= frames_)
 		throw std::out_of_range("synthetic scene '" + name_ + "' has frames 0.." +
-			std::to_string(frames_ - 1) + ", not " + std::to_string(index));
+					std::to_string(frames_ - 1) + ", not " +
+					std::to_string(index));
 	const FramePlan p = plan(index);
 	const cv::Mat &background = p.view == HeadView::Profile ? background_profile_
-		: p.view == HeadView::Back                          ? background_back_
-															: background_;
+				    : p.view == HeadView::Back  ? background_back_
+								: background_;
 	background.copyTo(bgr);
 
 	if (p.ball) {
 		// Behind the person: only where the wall shows.
 		const cv::Point2d centre = to_pixels(*p.ball);
 		const double radius = 24.0 * scale_;
-		const cv::Rect box = cv::Rect(cvFloor(centre.x - radius) - 1,
-			cvFloor(centre.y - radius) - 1, cvCeil(2 * radius) + 3, cvCeil(2 * radius) + 3) &
+		const cv::Rect box =
+			cv::Rect(cvFloor(centre.x - radius) - 1, cvFloor(centre.y - radius) - 1,
+				 cvCeil(2 * radius) + 3, cvCeil(2 * radius) + 3) &
 			cv::Rect(cv::Point(), size_);
 		for (int y = box.y; y < box.y + box.height; ++y) {
 			const uchar *person = person_mask_.ptr<uchar>(y);
@@ -957,11 +1003,14 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 				const double r2 = d.dot(d);
 				if (r2 > 1.0 || person[x])
 					continue;
-				// Lit from the upper left, like a ball, but kept within the skin range.
-				const double light = 0.78 + 0.22 * std::sqrt(1.0 - r2) - 0.08 * (d.x + d.y);
-				const std::uint32_t h = hash_xyz(x - cvRound(centre.x), y - cvRound(centre.y), 77);
+				// Lit from the upper left, like a ball, but kept within the skin
+				// range.
+				const double light =
+					0.78 + 0.22 * std::sqrt(1.0 - r2) - 0.08 * (d.x + d.y);
+				const std::uint32_t h =
+					hash_xyz(x - cvRound(centre.x), y - cvRound(centre.y), 77);
 				const cv::Vec3d grain(hash_noise(h, 0, 4.0), hash_noise(h, 1, 4.0),
-					hash_noise(h, 2, 4.0));
+						      hash_noise(h, 2, 4.0));
 				out[x] = to_pixel((kSkin + grain) * light);
 			}
 		}
@@ -987,7 +1036,7 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 	const cv::Point2d face_tl = to_pixels(kFaceCentre - face_half);
 	const cv::Point2d face_br = to_pixels(kFaceCentre + face_half);
 	truth.face = cv::Rect(cv::Point(cvRound(face_tl.x), cvRound(face_tl.y)),
-		cv::Point(cvRound(face_br.x), cvRound(face_br.y)));
+			      cv::Point(cvRound(face_br.x), cvRound(face_br.y)));
 	for (const int h : {0, 1}) {
 		HandTruth &out = h == 0 ? truth.right : truth.left;
 		out.centre = hands[h].centroid;
@@ -1010,7 +1059,8 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 		for (int x = 0; x < bgr.cols; ++x) {
 			const std::uint32_t h = hash_xyz(x, y, index);
 			for (int c = 0; c < 3; ++c)
-				out[x][c] = cv::saturate_cast<uchar>(out[x][c] + cvRound(hash_noise(h, c, 3.0)));
+				out[x][c] = cv::saturate_cast<uchar>(
+					out[x][c] + cvRound(hash_noise(h, c, 3.0)));
 		}
 	}
 }

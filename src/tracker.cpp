@@ -10,7 +10,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-namespace handtrack {
+namespace handtrack
+{
 
 struct Tracker::Impl {
 	explicit Impl(const Config &c)
@@ -63,7 +64,8 @@ struct Tracker::Impl {
 	{
 		cv::bitwise_and(dbg.skin, dbg.foreground, dbg.fg_skin);
 		const cv::Rect *fp = face_box ? &*face_box : nullptr;
-		clusters.find(dbg.fg_skin, clusters.min_area(dbg.frame.size(), fp), dbg.labels, found);
+		clusters.find(dbg.fg_skin, clusters.min_area(dbg.frame.size(), fp), dbg.labels,
+			      found);
 		predicted = hands.predict();
 		associate(dbg.labels, found, predicted, assoc);
 	}
@@ -94,8 +96,8 @@ struct Tracker::Impl {
 		if (f.face)
 			zone = FaceZone::around(*f.face, config.background);
 		const bool need_zone_mask =
-		    config.background.require == BackgroundConfig::Require::FaceZone ||
-		    config.tracking.init_from_static_skin || config.tracking.keep_previous_hull;
+			config.background.require == BackgroundConfig::Require::FaceZone ||
+			config.tracking.init_from_static_skin || config.tracking.keep_previous_hull;
 		if (need_zone_mask) {
 			zone_mask.create(bgr.size(), CV_8U);
 			zone_mask.setTo(0);
@@ -147,7 +149,8 @@ struct Tracker::Impl {
 					repair_mask.setTo(0);
 				}
 				repair = true;
-				cv::fillConvexPoly(repair_mask, hands.previous_hull(s), cv::Scalar(255));
+				cv::fillConvexPoly(repair_mask, hands.previous_hull(s),
+						   cv::Scalar(255));
 			}
 		if (repair) {
 			cv::bitwise_and(dbg.skin, repair_mask, repair_mask);
@@ -166,12 +169,13 @@ struct Tracker::Impl {
 				or_outside_zone(motion);
 				cv::bitwise_and(dbg.skin, motion, motion);
 				const cv::Rect *fp = f.face ? &*f.face : nullptr;
-				clusters.find(motion, clusters.min_area(bgr.size(), fp), init_labels,
-					      init_found);
+				clusters.find(motion, clusters.min_area(bgr.size(), fp),
+					      init_labels, init_found);
 				count_moving(init_labels, init_found, moving);
 				for (size_t ci = 0; ci < init_found.size(); ++ci) {
 					const Ellipse &e = init_found[ci].ellipse;
-					const int l = dbg.labels.at<int>(cvRound(e.cy), cvRound(e.cx));
+					const int l =
+						dbg.labels.at<int>(cvRound(e.cy), cvRound(e.cx));
 					bool held = false;
 					for (int h = 0; h < 2; ++h)
 						held |= l > 0 && assoc.cluster[h] >= 0 &&
@@ -179,8 +183,8 @@ struct Tracker::Impl {
 					if (!held)
 						candidates.push_back(int(ci));
 				}
-				hands.initialise(init_labels, init_found, candidates, bgr.size(), zp,
-						 &moving);
+				hands.initialise(init_labels, init_found, candidates, bgr.size(),
+						 zp, &moving);
 			} else {
 				for (size_t ci = 0; ci < found.size(); ++ci)
 					if (!assoc.supported[ci] && int(ci) != assoc.cluster[0] &&
@@ -223,9 +227,18 @@ std::unique_ptr<Tracker> Tracker::create(const Config &config, std::string *erro
 	return t;
 }
 
-FrameResult Tracker::process(const cv::Mat &bgr) { return impl_->process(bgr); }
-const TrackerDebug &Tracker::debug() const { return impl_->dbg; }
-const Config &Tracker::config() const { return impl_->config; }
+FrameResult Tracker::process(const cv::Mat &bgr)
+{
+	return impl_->process(bgr);
+}
+const TrackerDebug &Tracker::debug() const
+{
+	return impl_->dbg;
+}
+const Config &Tracker::config() const
+{
+	return impl_->config;
+}
 
 void Tracker::reset()
 {

@@ -1,8 +1,12 @@
 #include "handtrack/types.hpp"
 
-namespace handtrack {
+namespace handtrack
+{
 
-const char *side_name(Side s) { return s == Side::Right ? "right" : "left"; }
+const char *side_name(Side s)
+{
+	return s == Side::Right ? "right" : "left";
+}
 
 const char *state_name(HandState s)
 {

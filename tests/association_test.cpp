@@ -10,14 +10,15 @@
 
 #include <optional>
 
+using handtrack::associate;
 using handtrack::Association;
 using handtrack::Cluster;
 using handtrack::ClusterFinder;
 using handtrack::Config;
 using handtrack::Ellipse;
-using handtrack::associate;
 
-namespace {
+namespace
+{
 
 struct Scene {
 	cv::Mat labels;
@@ -41,7 +42,10 @@ Scene make_scene(const std::vector<cv::Rect> &rects, cv::Size size = {100, 40})
 	return s;
 }
 
-Ellipse circle(double cx, double cy, double r) { return Ellipse{cx, cy, r, r, 0.0}; }
+Ellipse circle(double cx, double cy, double r)
+{
+	return Ellipse{cx, cy, r, r, 0.0};
+}
 
 using Hyps = std::array<std::optional<Ellipse>, 2>;
 

@@ -16,14 +16,18 @@ using handtrack::Cluster;
 using handtrack::ClusterFinder;
 using handtrack::Config;
 
-namespace {
+namespace
+{
 
 ClusterFinder thesis_finder(double ellipse_scale = 1.0)
 {
 	return ClusterFinder(Config::thesis().clusters, ellipse_scale);
 }
 
-void fill(cv::Mat &mask, const cv::Rect &r) { mask(r).setTo(255); }
+void fill(cv::Mat &mask, const cv::Rect &r)
+{
+	mask(r).setTo(255);
+}
 
 const Cluster *find_by_box(const std::vector<Cluster> &cs, const cv::Rect &box)
 {
@@ -116,7 +120,7 @@ TEST(ClusterFinderTest, QuarterFaceAreaRoundsUp)
 	std::vector<Cluster> out;
 	f.find(mask, f.min_area(mask.size(), &face), labels, out);
 	EXPECT_TRUE(find_by_box(out, smaller) == nullptr)
-	    << "a component of 930 pixels survived a size filter of 3721 / 4 = 930.25";
+		<< "a component of 930 pixels survived a size filter of 3721 / 4 = 930.25";
 	EXPECT_TRUE(find_by_box(out, larger) != nullptr);
 	EXPECT_EQ(out.size(), 1u);
 }
@@ -197,8 +201,8 @@ TEST(ClusterFinderTest, MomentsAndEllipseOfRectangle)
 TEST(ClusterFinderTest, LabelsRenumberedWithoutGaps)
 {
 	cv::Mat mask = cv::Mat::zeros(60, 200, CV_8U);
-	const cv::Rect rects[5] = {{5, 5, 10, 10}, {25, 5, 3, 3}, {40, 5, 10, 10},
-				   {60, 5, 2, 2},  {80, 30, 10, 10}};
+	const cv::Rect rects[5] = {
+		{5, 5, 10, 10}, {25, 5, 3, 3}, {40, 5, 10, 10}, {60, 5, 2, 2}, {80, 30, 10, 10}};
 	for (const cv::Rect &r : rects)
 		fill(mask, r);
 	ClusterFinder f = thesis_finder();

@@ -9,13 +9,14 @@
 #include <random>
 
 using handtrack::Ellipse;
-using handtrack::EllipseDistance;
-using handtrack::PixelMoments;
 using handtrack::ellipse_distance;
 using handtrack::ellipse_from_covariance;
 using handtrack::ellipse_from_moments;
+using handtrack::EllipseDistance;
+using handtrack::PixelMoments;
 
-namespace {
+namespace
+{
 
 constexpr double kEps = 1e-12;
 
@@ -213,10 +214,10 @@ TEST(PixelMomentsTest, MergeIsUnion)
 	b.add(5, 6);
 	a.add(b);
 	EXPECT_DOUBLE_EQ(a.n, 3.0);
-	EXPECT_DOUBLE_EQ(a.sx, 9.0);               // 1 + 3 + 5
-	EXPECT_DOUBLE_EQ(a.sy, 12.0);              // 2 + 4 + 6
-	EXPECT_DOUBLE_EQ(a.sxx, 35.0);             // 1 + 9 + 25
-	EXPECT_DOUBLE_EQ(a.syy, 56.0);             // 4 + 16 + 36
+	EXPECT_DOUBLE_EQ(a.sx, 9.0);                // 1 + 3 + 5
+	EXPECT_DOUBLE_EQ(a.sy, 12.0);               // 2 + 4 + 6
+	EXPECT_DOUBLE_EQ(a.sxx, 35.0);              // 1 + 9 + 25
+	EXPECT_DOUBLE_EQ(a.syy, 56.0);              // 4 + 16 + 36
 	EXPECT_DOUBLE_EQ(a.sxy, 2.0 + 12.0 + 30.0); // 44
 }
 
@@ -227,7 +228,7 @@ TEST(EllipseFromMoments, AgreesWithClosedFormOnRandomCovariances)
 {
 	std::mt19937 rng(12345);
 	std::uniform_real_distribution<double> pos(-100.0, 400.0), axis(0.5, 30.0),
-	    ang(-M_PI, M_PI);
+		ang(-M_PI, M_PI);
 	int checked = 0;
 	for (int i = 0; i < 500; ++i) {
 		const double a = axis(rng), b = axis(rng), t = ang(rng);
@@ -269,8 +270,8 @@ TEST(EllipseDistanceTest, AxisAlignedPoints)
 	EXPECT_NEAR(ellipse_distance(h, 7.0, 20.0), 1.0, kEps);
 	EXPECT_NEAR(ellipse_distance(h, 10.0, 22.0), 1.0, kEps); // end of minor axis
 	EXPECT_NEAR(ellipse_distance(h, 10.0, 18.0), 1.0, kEps);
-	EXPECT_NEAR(ellipse_distance(h, 16.0, 20.0), 2.0, kEps); // u = 2
-	EXPECT_NEAR(ellipse_distance(h, 10.0, 24.0), 2.0, kEps); // v = 2
+	EXPECT_NEAR(ellipse_distance(h, 16.0, 20.0), 2.0, kEps);            // u = 2
+	EXPECT_NEAR(ellipse_distance(h, 10.0, 24.0), 2.0, kEps);            // v = 2
 	EXPECT_NEAR(ellipse_distance(h, 11.5, 21.0), std::sqrt(0.5), kEps); // u = v = 0.5
 	// u = 6/3 = 2, v = 3/2 = 1.5: D = sqrt(4 + 2.25) = 2.5.
 	EXPECT_NEAR(ellipse_distance(h, 16.0, 23.0), 2.5, kEps);

@@ -17,7 +17,8 @@
 
 namespace fs = std::filesystem;
 
-namespace {
+namespace
+{
 
 constexpr const char *kCascade =
 	"/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml";
@@ -32,11 +33,13 @@ fs::path data_dir()
 }
 
 // A fresh directory per test, removed afterwards, so runs never see each other's outputs.
-class TempDir {
+class TempDir
+{
 public:
 	TempDir()
 	{
-		std::string pattern = (fs::temp_directory_path() / "handtrack_eval_XXXXXX").string();
+		std::string pattern =
+			(fs::temp_directory_path() / "handtrack_eval_XXXXXX").string();
 		if (mkdtemp(pattern.data()) != nullptr)
 			path_ = pattern;
 	}
@@ -209,8 +212,8 @@ TEST(EvalTool, RealClipScoresAsLabelled)
 	EXPECT_GE(right, 0.6) << "right-hand lambda on " << kClip;
 	EXPECT_GE(left, 0.6) << "left-hand lambda on " << kClip;
 
-	for (const std::string &file : std::vector<std::string>{"report.md", "lambda.png",
-							     std::string(kClip) + "_trajectory.png"})
+	for (const std::string &file : std::vector<std::string>{
+		     "report.md", "lambda.png", std::string(kClip) + "_trajectory.png"})
 		EXPECT_TRUE(fs::is_regular_file(report / file)) << report / file;
 }
 
@@ -252,7 +255,8 @@ TEST(EvalTool, RejectsMissingClipList)
 {
 	const TempDir tmp;
 	ASSERT_FALSE(tmp.path().empty()) << "cannot create a temporary directory";
-	const ToolResult r = run_tool({"eval", "--mode", "T", "--clips", "/nonexistent"}, tmp.path());
+	const ToolResult r =
+		run_tool({"eval", "--mode", "T", "--clips", "/nonexistent"}, tmp.path());
 	EXPECT_NE(r.exit_code, 0);
 	EXPECT_NE(r.err.find("clips.csv"), std::string::npos) << r.err;
 }

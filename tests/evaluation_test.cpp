@@ -20,7 +20,8 @@ using handtrack::read_labels;
 using handtrack::score_clip;
 using handtrack::score_overall;
 
-namespace {
+namespace
+{
 
 using Est = std::array<std::optional<cv::Point2d>, 2>;
 using P = cv::Point2d;
@@ -34,7 +35,8 @@ LabelRow row(std::optional<P> right, std::optional<P> left)
 
 // Per test and process, removed unless the test failed (the files are then
 // worth a look).
-class EvalFiles : public ::testing::Test {
+class EvalFiles : public ::testing::Test
+{
 protected:
 	void SetUp() override
 	{
@@ -83,14 +85,21 @@ const char *kLabelHeader = "frame,right_x,right_y,right_visible,left_x,left_y,le
 TEST(ScoreClip, CountsByHand)
 {
 	const P lr(100, 100), ll(200, 100);
-	const std::vector<LabelRow> labels{
-	    row(lr, ll),           row(std::nullopt, ll), row(lr, ll), row(lr, ll),
-	    row(lr, ll),           row(lr, std::nullopt), row(std::nullopt, std::nullopt),
-	    row(lr, ll)};
-	const std::vector<Est> est{
-	    {P(106, 108), P(200, 110.5)}, {P(0, 0), P(200, 100)},   {P(195, 100), P(105, 100)},
-	    {P(195, 100), std::nullopt},  {P(190, 100), P(200, 100)}, {P(100, 100), P(100, 100)},
-	    {P(1, 1), P(2, 2)}};
+	const std::vector<LabelRow> labels{row(lr, ll),
+					   row(std::nullopt, ll),
+					   row(lr, ll),
+					   row(lr, ll),
+					   row(lr, ll),
+					   row(lr, std::nullopt),
+					   row(std::nullopt, std::nullopt),
+					   row(lr, ll)};
+	const std::vector<Est> est{{P(106, 108), P(200, 110.5)},
+				   {P(0, 0), P(200, 100)},
+				   {P(195, 100), P(105, 100)},
+				   {P(195, 100), std::nullopt},
+				   {P(190, 100), P(200, 100)},
+				   {P(100, 100), P(100, 100)},
+				   {P(1, 1), P(2, 2)}};
 	const ClipScore c = score_clip("clip", 10.0, est, labels);
 	EXPECT_EQ(c.name, "clip");
 	EXPECT_EQ(c.frames, 8);
@@ -137,7 +146,8 @@ TEST(ScoreClip, OneHandLabelledMeanIsThatHand)
 	EXPECT_TRUE(c.success());
 }
 
-namespace {
+namespace
+{
 
 ClipScore clip_with(int r_eval, int r_ok, int l_eval, int l_ok, int swaps = 0)
 {
@@ -197,11 +207,11 @@ TEST(ScoreOverall, Empty)
 
 TEST_F(EvalFiles, ReadLabels)
 {
-	const std::string path = write("l.csv", std::string(kLabelHeader) +
-							 "0,10.5,20,1,30,40,1\r\n"
-							 "1,,,0,30,41,1\n"
-							 "\n"
-							 "2,\"11\",21,1,,,0\n");
+	const std::string path =
+		write("l.csv", std::string(kLabelHeader) + "0,10.5,20,1,30,40,1\r\n"
+							   "1,,,0,30,41,1\n"
+							   "\n"
+							   "2,\"11\",21,1,,,0\n");
 	std::vector<LabelRow> rows;
 	std::string error;
 	ASSERT_TRUE(read_labels(path, rows, &error)) << error;
@@ -222,17 +232,18 @@ TEST_F(EvalFiles, ReadLabelsErrorsNameFileLineAndColumn)
 		std::string expect; // after "<path>:"
 	};
 	const std::vector<Case> cases{
-	    {"frame,right_x,right_y,right_visible,left_x,left_y\n0,1,2,1,3,4\n",
-	     "1: expected header"},
-	    {std::string(kLabelHeader) + "0,1,2,1,3,4,1\n1,1,2,1,3,4\n", "3: expected 7 fields"},
-	    {std::string(kLabelHeader) + "0,1,2,1,3,4,1\n2,1,2,1,3,4,1\n",
-	     "3: column 'frame': expected 1"},
-	    {std::string(kLabelHeader) + "x,1,2,1,3,4,1\n", "2: column 'frame'"},
-	    {std::string(kLabelHeader) + "0,,2,1,3,4,1\n", "2: column 'right_x'"},
-	    {std::string(kLabelHeader) + "0,1,2,1,abc,4,1\n", "2: column 'left_x'"},
-	    {std::string(kLabelHeader) + "0,1,2,1,3,4,2\n", "2: column 'left_visible'"},
-	    {std::string(kLabelHeader) + "0,1,2,yes,3,4,1\n", "2: column 'right_visible'"},
-	    {"", "1: expected header"},
+		{"frame,right_x,right_y,right_visible,left_x,left_y\n0,1,2,1,3,4\n",
+		 "1: expected header"},
+		{std::string(kLabelHeader) + "0,1,2,1,3,4,1\n1,1,2,1,3,4\n",
+		 "3: expected 7 fields"},
+		{std::string(kLabelHeader) + "0,1,2,1,3,4,1\n2,1,2,1,3,4,1\n",
+		 "3: column 'frame': expected 1"},
+		{std::string(kLabelHeader) + "x,1,2,1,3,4,1\n", "2: column 'frame'"},
+		{std::string(kLabelHeader) + "0,,2,1,3,4,1\n", "2: column 'right_x'"},
+		{std::string(kLabelHeader) + "0,1,2,1,abc,4,1\n", "2: column 'left_x'"},
+		{std::string(kLabelHeader) + "0,1,2,1,3,4,2\n", "2: column 'left_visible'"},
+		{std::string(kLabelHeader) + "0,1,2,yes,3,4,1\n", "2: column 'right_visible'"},
+		{"", "1: expected header"},
 	};
 	for (size_t i = 0; i < cases.size(); ++i) {
 		const std::string path = write("bad" + std::to_string(i) + ".csv", cases[i].body);
@@ -240,7 +251,7 @@ TEST_F(EvalFiles, ReadLabelsErrorsNameFileLineAndColumn)
 		std::string error;
 		EXPECT_FALSE(read_labels(path, rows, &error)) << "case " << i;
 		EXPECT_EQ(error.rfind(path + ":" + cases[i].expect, 0), 0u)
-		    << "case " << i << ": " << error;
+			<< "case " << i << ": " << error;
 	}
 	std::vector<LabelRow> rows;
 	std::string error;
@@ -268,10 +279,10 @@ TEST_F(EvalFiles, ReadLabelsBadYNamesYColumn)
 TEST_F(EvalFiles, ReadClipList)
 {
 	const std::string path =
-	    write("clips.csv", "name,file,width,height,fps,frames,shoulder_px,notes\n"
-			       "basic,basic.mp4,640,480,30,120,200,\"plain, with a comma\"\n"
-			       "\n"
-			       "\"q\"\"uote\",x.avi,320,240,25.5,10,100.5,\r\n");
+		write("clips.csv", "name,file,width,height,fps,frames,shoulder_px,notes\n"
+				   "basic,basic.mp4,640,480,30,120,200,\"plain, with a comma\"\n"
+				   "\n"
+				   "\"q\"\"uote\",x.avi,320,240,25.5,10,100.5,\r\n");
 	std::vector<ClipEntry> clips;
 	std::string error;
 	ASSERT_TRUE(read_clip_list(path, clips, &error)) << error;
@@ -300,14 +311,14 @@ TEST_F(EvalFiles, ReadClipList)
 TEST_F(EvalFiles, ReadClipListErrors)
 {
 	const std::vector<std::pair<std::string, std::string>> cases{
-	    {"name,file\na,a.mp4\n", "1: missing column 'shoulder_px'"},
-	    {"name,file,shoulder_px\na,a.mp4,200\nb,b.mp4\n", "3: 2 fields, header has 3"},
-	    {"name,file,shoulder_px\na,a.mp4,abc\n",
-	     "2: column 'shoulder_px': expected a positive number, got 'abc'"},
-	    {"name,file,shoulder_px\na,a.mp4,0\n", "2: column 'shoulder_px'"},
-	    {"name,file,shoulder_px\na,a.mp4,-5\n", "2: column 'shoulder_px'"},
-	    {"name,file,shoulder_px\na,a.mp4,\n", "2: column 'shoulder_px'"},
-	    {"", " empty file"},
+		{"name,file\na,a.mp4\n", "1: missing column 'shoulder_px'"},
+		{"name,file,shoulder_px\na,a.mp4,200\nb,b.mp4\n", "3: 2 fields, header has 3"},
+		{"name,file,shoulder_px\na,a.mp4,abc\n",
+		 "2: column 'shoulder_px': expected a positive number, got 'abc'"},
+		{"name,file,shoulder_px\na,a.mp4,0\n", "2: column 'shoulder_px'"},
+		{"name,file,shoulder_px\na,a.mp4,-5\n", "2: column 'shoulder_px'"},
+		{"name,file,shoulder_px\na,a.mp4,\n", "2: column 'shoulder_px'"},
+		{"", " empty file"},
 	};
 	for (size_t i = 0; i < cases.size(); ++i) {
 		const std::string path = write("bad" + std::to_string(i) + ".csv", cases[i].first);
@@ -315,7 +326,7 @@ TEST_F(EvalFiles, ReadClipListErrors)
 		std::string error;
 		EXPECT_FALSE(read_clip_list(path, clips, &error)) << "case " << i;
 		EXPECT_EQ(error.rfind(path + ":" + cases[i].second, 0), 0u)
-		    << "case " << i << ": " << error;
+			<< "case " << i << ": " << error;
 	}
 	std::vector<ClipEntry> clips;
 	std::string error;

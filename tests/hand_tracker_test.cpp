@@ -18,6 +18,7 @@
 #include <cmath>
 #include <set>
 
+using handtrack::associate;
 using handtrack::Association;
 using handtrack::Cluster;
 using handtrack::ClusterFinder;
@@ -26,11 +27,11 @@ using handtrack::Ellipse;
 using handtrack::FrameResult;
 using handtrack::HandState;
 using handtrack::HandTracker;
-using handtrack::Side;
-using handtrack::associate;
 using handtrack::index;
+using handtrack::Side;
 
-namespace {
+namespace
+{
 
 const double kMajor = std::sqrt(143.0 / 12.0);
 const double kMinor = std::sqrt(35.0 / 12.0);
@@ -103,13 +104,13 @@ TEST(InitialAssignment, BottomLeftIsRightBottomRightIsLeft)
 	const std::vector<Cluster> cs{cluster_at(100, 400), cluster_at(540, 420),
 				      cluster_at(320, 100)};
 	const auto pick =
-	    HandTracker::initial_assignment(cs, {0, 1, 2}, {true, true}, cv::Size(640, 480));
+		HandTracker::initial_assignment(cs, {0, 1, 2}, {true, true}, cv::Size(640, 480));
 	EXPECT_EQ(pick[index(Side::Right)], 0);
 	EXPECT_EQ(pick[index(Side::Left)], 1);
 	// Listed in the other order, the answer follows the positions.
 	const std::vector<Cluster> swapped{cs[1], cs[2], cs[0]};
-	const auto pick2 =
-	    HandTracker::initial_assignment(swapped, {0, 1, 2}, {true, true}, cv::Size(640, 480));
+	const auto pick2 = HandTracker::initial_assignment(swapped, {0, 1, 2}, {true, true},
+							   cv::Size(640, 480));
 	EXPECT_EQ(pick2[index(Side::Right)], 2);
 	EXPECT_EQ(pick2[index(Side::Left)], 0);
 }
@@ -120,13 +121,13 @@ TEST(InitialAssignment, SharedFavouriteGoesToNearerCorner)
 {
 	const std::vector<Cluster> cs{cluster_at(330, 470), cluster_at(320, 100)};
 	const auto pick =
-	    HandTracker::initial_assignment(cs, {0, 1}, {true, true}, cv::Size(640, 480));
+		HandTracker::initial_assignment(cs, {0, 1}, {true, true}, cv::Size(640, 480));
 	EXPECT_EQ(pick[index(Side::Left)], 0);
 	EXPECT_EQ(pick[index(Side::Right)], 1);
 	// A single cluster on the left half goes to RIGHT, and LEFT gets none.
 	const std::vector<Cluster> one{cluster_at(100, 400)};
 	const auto pick1 =
-	    HandTracker::initial_assignment(one, {0}, {true, true}, cv::Size(640, 480));
+		HandTracker::initial_assignment(one, {0}, {true, true}, cv::Size(640, 480));
 	EXPECT_EQ(pick1[index(Side::Right)], 0);
 	EXPECT_EQ(pick1[index(Side::Left)], -1);
 }

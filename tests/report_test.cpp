@@ -18,11 +18,13 @@ using handtrack::ClipScore;
 using handtrack::OverallScore;
 using handtrack::ReportMeta;
 
-namespace {
+namespace
+{
 
 // Per test and process, so parallel ctest runs never share a directory. Kept after a failure
 // so the images can be looked at.
-class ReportTest : public ::testing::Test {
+class ReportTest : public ::testing::Test
+{
 protected:
 	void SetUp() override
 	{
@@ -52,8 +54,14 @@ std::string slurp(const fs::path &p)
 }
 
 // Loose hue tests: anti-aliasing blends the plot colours towards white at line edges.
-bool blueish(const cv::Vec3b &px) { return px[0] > 150 && px[2] < 110 && px[0] > px[1] + 50; }
-bool reddish(const cv::Vec3b &px) { return px[2] > 150 && px[0] < 110 && px[2] > px[1] + 50; }
+bool blueish(const cv::Vec3b &px)
+{
+	return px[0] > 150 && px[2] < 110 && px[0] > px[1] + 50;
+}
+bool reddish(const cv::Vec3b &px)
+{
+	return px[2] > 150 && px[0] < 110 && px[2] > px[1] + 50;
+}
 
 int count_if_px(const cv::Mat &img, bool (*pred)(const cv::Vec3b &))
 {
@@ -130,7 +138,10 @@ ClipScore empty_clip()
 	return c;
 }
 
-ReportMeta meta() { return {"T", "thesis", "/data/clips"}; }
+ReportMeta meta()
+{
+	return {"T", "thesis", "/data/clips"};
+}
 
 OverallScore overall_of_three()
 {
@@ -158,9 +169,9 @@ TEST_F(ReportTest, WritesMarkdownAndPlots)
 	fs::path dir = fresh_dir() / "nested" / "out";
 	std::vector<ClipScore> clips = {demo_clip(), both_clip(), empty_clip()};
 	std::string error;
-	ASSERT_TRUE(handtrack::write_report(dir.string(), meta(), clips, overall_of_three(),
-					    &error))
-	    << error;
+	ASSERT_TRUE(
+		handtrack::write_report(dir.string(), meta(), clips, overall_of_three(), &error))
+		<< error;
 
 	for (const char *f : {"report.md", "lambda.png", "demo_clip_1_trajectory.png",
 			      "both_trajectory.png", "none_trajectory.png"})
@@ -194,9 +205,9 @@ TEST_F(ReportTest, LambdaChartHasDocumentedSizeAndBars)
 	fs::path dir = fresh_dir();
 	std::vector<ClipScore> clips = {demo_clip(), both_clip(), empty_clip()};
 	std::string error;
-	ASSERT_TRUE(handtrack::write_report(dir.string(), meta(), clips, overall_of_three(),
-					    &error))
-	    << error;
+	ASSERT_TRUE(
+		handtrack::write_report(dir.string(), meta(), clips, overall_of_three(), &error))
+		<< error;
 	cv::Mat chart = cv::imread((dir / "lambda.png").string(), cv::IMREAD_COLOR);
 	ASSERT_FALSE(chart.empty());
 	EXPECT_EQ(chart.cols, 900);
@@ -208,7 +219,7 @@ TEST_F(ReportTest, LambdaChartHasDocumentedSizeAndBars)
 	// pixels than with the "both" clip (the legend swatch remains).
 	fs::path dir2 = fresh_dir() / "single";
 	ASSERT_TRUE(handtrack::write_report(dir2.string(), meta(), {demo_clip()}, {}, &error))
-	    << error;
+		<< error;
 	cv::Mat single = cv::imread((dir2 / "lambda.png").string(), cv::IMREAD_COLOR);
 	ASSERT_FALSE(single.empty());
 	EXPECT_EQ(single.rows, 110 + 30);
@@ -220,9 +231,9 @@ TEST_F(ReportTest, TrajectoryPlotShowsBothHands)
 	fs::path dir = fresh_dir();
 	std::vector<ClipScore> clips = {demo_clip(), both_clip(), empty_clip()};
 	std::string error;
-	ASSERT_TRUE(handtrack::write_report(dir.string(), meta(), clips, overall_of_three(),
-					    &error))
-	    << error;
+	ASSERT_TRUE(
+		handtrack::write_report(dir.string(), meta(), clips, overall_of_three(), &error))
+		<< error;
 	cv::Mat demo = cv::imread((dir / "demo_clip_1_trajectory.png").string(), cv::IMREAD_COLOR);
 	cv::Mat both = cv::imread((dir / "both_trajectory.png").string(), cv::IMREAD_COLOR);
 	cv::Mat none = cv::imread((dir / "none_trajectory.png").string(), cv::IMREAD_COLOR);
@@ -286,7 +297,7 @@ TEST_F(ReportTest, DegenerateInputStillGivesImages)
 	one.estimates[0][1] = cv::Point2d(std::nan(""), 5); // not finite: drawn as a gap
 	std::string error;
 	ASSERT_TRUE(handtrack::write_report(dir.string(), meta(), {zero, one}, {}, &error))
-	    << error;
+		<< error;
 	for (const char *f : {"clip_trajectory.png", "one_trajectory.png"}) {
 		cv::Mat m = cv::imread((dir / f).string(), cv::IMREAD_COLOR);
 		ASSERT_FALSE(m.empty()) << f;

@@ -25,7 +25,8 @@ using handtrack::SceneTruth;
 using handtrack::Side;
 using handtrack::SyntheticScene;
 
-namespace {
+namespace
+{
 
 constexpr const char *kCascade =
 	"/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml";
@@ -72,7 +73,10 @@ std::string description(const std::string &name)
 	return {};
 }
 
-bool cascade_installed() { return std::filesystem::exists(kCascade); }
+bool cascade_installed()
+{
+	return std::filesystem::exists(kCascade);
+}
 
 const HandTruth &truth_of(const SceneTruth &t, Side s)
 {
@@ -104,7 +108,8 @@ const ClipRun &default_run(const std::string &name, std::string *error)
 
 // Frames, as "frame F hand H ..." lines, of which only the first few are printed so that a
 // scene that is wrong throughout stays readable.
-class Failures {
+class Failures
+{
 public:
 	explicit Failures(std::string what) : what_(std::move(what)) {}
 	void add(const std::string &line) { lines_.push_back(line); }
@@ -125,13 +130,15 @@ private:
 	std::vector<std::string> lines_;
 };
 
-class SceneEndToEnd : public testing::TestWithParam<std::string> {
+class SceneEndToEnd : public testing::TestWithParam<std::string>
+{
 protected:
 	void SetUp() override
 	{
 		if (!cascade_installed())
-			GTEST_SKIP() << "OpenCV's frontal face cascade is not installed at " << kCascade
-				     << "; the tracker cannot learn skin colour without a face";
+			GTEST_SKIP()
+				<< "OpenCV's frontal face cascade is not installed at " << kCascade
+				<< "; the tracker cannot learn skin colour without a face";
 		std::string error;
 		run_ = &default_run(GetParam(), &error);
 		ASSERT_FALSE(run_->positions.empty()) << GetParam() << ": " << error;
@@ -162,8 +169,8 @@ TEST_P(SceneEndToEnd, VisibleHandsWithinTenPixels)
 			const std::optional<cv::Point2d> &estimate = run.positions[f][index(side)];
 			const char *state = handtrack::state_name(run.results[f].hand(side).state);
 			std::ostringstream line;
-			line << "frame " << f << " hand " << handtrack::side_name(side) << " (occluded "
-			     << truth.occluded_fraction << "): ";
+			line << "frame " << f << " hand " << handtrack::side_name(side)
+			     << " (occluded " << truth.occluded_fraction << "): ";
 			if (!estimate) {
 				line << "no estimate, state " << state;
 				failures.add(line.str());
@@ -189,8 +196,8 @@ TEST_P(SceneEndToEnd, VisibleHandsWithinTenPixels)
 	}
 	EXPECT_TRUE(failures.empty())
 		<< GetParam() << " (" << description(GetParam()) << "), default preset, radius "
-		<< kRadiusPx << " px over " << checked << " checked (frame, hand) pairs: "
-		<< failures.summary();
+		<< kRadiusPx << " px over " << checked
+		<< " checked (frame, hand) pairs: " << failures.summary();
 }
 
 // A swap is both estimates nearer the other hand's truth at once; one estimate drifting
@@ -205,10 +212,10 @@ TEST_P(SceneEndToEnd, NoIdentitySwap)
 		const auto &left = run.positions[f][index(Side::Left)];
 		if (!t.right.visible || !t.left.visible || !right || !left)
 			continue;
-		const bool right_nearer_left = distance(*right, t.left.centre) <
-					       distance(*right, t.right.centre);
-		const bool left_nearer_right = distance(*left, t.right.centre) <
-					       distance(*left, t.left.centre);
+		const bool right_nearer_left =
+			distance(*right, t.left.centre) < distance(*right, t.right.centre);
+		const bool left_nearer_right =
+			distance(*left, t.right.centre) < distance(*left, t.left.centre);
 		if (right_nearer_left && left_nearer_right) {
 			std::ostringstream line;
 			line << "frame " << f << ": right estimate " << *right << " ("
@@ -216,17 +223,20 @@ TEST_P(SceneEndToEnd, NoIdentitySwap)
 			     << "), left estimate " << *left << " ("
 			     << handtrack::state_name(run.results[f].hand(Side::Left).state)
 			     << "); truth right " << t.right.centre << " (occluded "
-			     << t.right.occluded_fraction << "), left " << t.left.centre << " (occluded "
-			     << t.left.occluded_fraction << ")";
+			     << t.right.occluded_fraction << "), left " << t.left.centre
+			     << " (occluded " << t.left.occluded_fraction << ")";
 			failures.add(line.str());
 		}
 	}
-	EXPECT_TRUE(failures.empty()) << GetParam() << " (" << description(GetParam())
-				      << "), default preset: identity swapped in " << failures.summary();
+	EXPECT_TRUE(failures.empty())
+		<< GetParam() << " (" << description(GetParam())
+		<< "), default preset: identity swapped in " << failures.summary();
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenes, SceneEndToEnd, testing::ValuesIn(scene_names()),
-			 [](const testing::TestParamInfo<std::string> &info) { return info.param; });
+			 [](const testing::TestParamInfo<std::string> &info) {
+				 return info.param;
+			 });
 
 // The thesis preset, as written, on the easiest scene: the face is found in every frame, yet
 // not one cluster survives and so neither hand ever gets a position. The back-projection
@@ -245,7 +255,8 @@ TEST(SceneThesisPreset, BasicSceneLosesBothHandsToTheSizeFilter)
 	const int frames = SyntheticScene("basic").frame_count();
 	ClipRun run;
 	std::string error;
-	ASSERT_TRUE(handtrack::run_source(Config::thesis(), "synthetic:basic", run, &error)) << error;
+	ASSERT_TRUE(handtrack::run_source(Config::thesis(), "synthetic:basic", run, &error))
+		<< error;
 	ASSERT_EQ(run.positions.size(), static_cast<size_t>(frames));
 	ASSERT_EQ(run.results.size(), static_cast<size_t>(frames));
 	int with_position[2] = {0, 0};

@@ -14,9 +14,13 @@ using handtrack::Config;
 using handtrack::SkinConfig;
 using handtrack::SkinModel;
 
-namespace {
+namespace
+{
 
-SkinConfig thesis_skin() { return Config::thesis().skin; }
+SkinConfig thesis_skin()
+{
+	return Config::thesis().skin;
+}
 
 // Colours as (h, s, v). A: bins (12/6, 200/8) = (2, 25), the first value of
 // both bins. B: (35/6, 103/8) = (5, 12), the last value of both bins (so an
@@ -227,8 +231,8 @@ TEST(SkinModelTest, SegmentMatchesCalcBackProject)
 		for (int x = 0; x < face.cols; ++x)
 			// A narrow hue band and a wide saturation spread give many bins of
 			// many different heights.
-			face.at<cv::Vec3b>(y, x) =
-			    cv::Vec3b(uchar(5 + hue(rng) % 24), uchar(sat(rng)), uchar(val(rng)));
+			face.at<cv::Vec3b>(y, x) = cv::Vec3b(uchar(5 + hue(rng) % 24),
+							     uchar(sat(rng)), uchar(val(rng)));
 	SkinModel model(thesis_skin());
 	ASSERT_TRUE(model.learn(face, kFace));
 
@@ -236,8 +240,9 @@ TEST(SkinModelTest, SegmentMatchesCalcBackProject)
 	for (int y = 0; y < img.rows; ++y)
 		for (int x = 0; x < img.cols; ++x)
 			img.at<cv::Vec3b>(y, x) =
-			    y < 32 ? cv::Vec3b(uchar(hue(rng)), uchar(sat(rng)), uchar(val(rng)))
-				   : face.at<cv::Vec3b>(y + 30, x + 20);
+				y < 32 ? cv::Vec3b(uchar(hue(rng)), uchar(sat(rng)),
+						   uchar(val(rng)))
+				       : face.at<cv::Vec3b>(y + 30, x + 20);
 	cv::Mat prob, mask;
 	model.segment(img, prob, mask);
 

@@ -18,7 +18,8 @@
 using handtrack::SceneTruth;
 using handtrack::SyntheticScene;
 
-namespace {
+namespace
+{
 
 constexpr const char *kCascade =
 	"/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml";
@@ -88,7 +89,7 @@ struct Detection {
 // Runs the cascade the way the tracker does; `shrink` > 1 resizes the rendered frame
 // first, as a detector working on a downscaled copy would.
 Detection detect_faces(const SyntheticScene &scene, cv::CascadeClassifier &cascade, double shrink,
-	bool equalise, int stride = 1, int first = 0, int end = -1)
+		       bool equalise, int stride = 1, int first = 0, int end = -1)
 {
 	Detection result;
 	const int min_side = cvRound(48.0 * scene.size().width / 640.0 / shrink);
@@ -99,17 +100,20 @@ Detection detect_faces(const SyntheticScene &scene, cv::CascadeClassifier &casca
 		scene.render(i, bgr, truth);
 		cv::Rect face = truth.face;
 		if (shrink != 1.0) {
-			cv::resize(bgr, bgr, cv::Size(), 1.0 / shrink, 1.0 / shrink, cv::INTER_AREA);
+			cv::resize(bgr, bgr, cv::Size(), 1.0 / shrink, 1.0 / shrink,
+				   cv::INTER_AREA);
 			face = cv::Rect(cvRound(face.x / shrink), cvRound(face.y / shrink),
-				cvRound(face.width / shrink), cvRound(face.height / shrink));
+					cvRound(face.width / shrink),
+					cvRound(face.height / shrink));
 		}
 		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
 		if (equalise)
 			cv::equalizeHist(grey, grey);
 		std::vector<cv::Rect> faces;
 		cascade.detectMultiScale(grey, faces, 1.1, 3, 0, cv::Size(min_side, min_side));
-		const bool found = std::any_of(faces.begin(), faces.end(),
-			[&](const cv::Rect &r) { return iou(r, face) > 0.5; });
+		const bool found = std::any_of(faces.begin(), faces.end(), [&](const cv::Rect &r) {
+			return iou(r, face) > 0.5;
+		});
 		if (truth.face_frontal) {
 			++result.frontal_frames;
 			result.found += found;
@@ -125,8 +129,8 @@ Detection detect_faces(const SyntheticScene &scene, cv::CascadeClassifier &casca
 
 TEST(SyntheticScene, ListsItsScenes)
 {
-	const std::set<std::string> expected{"basic", "crossing", "occlusion", "still", "distractor",
-		"illumination", "face_turn", "rwth"};
+	const std::set<std::string> expected{"basic",      "crossing",     "occlusion", "still",
+					     "distractor", "illumination", "face_turn", "rwth"};
 	const std::vector<std::string> names = scene_names();
 	EXPECT_EQ(std::set<std::string>(names.begin(), names.end()), expected);
 	for (const handtrack::SceneInfo &info : SyntheticScene::scenes()) {
@@ -168,20 +172,24 @@ TEST(SyntheticScene, EverySceneRendersAtBothSizes)
 				EXPECT_EQ(truth.face & frame, truth.face);
 				// Face about 90-110 px wide at 640x480, centred, in the upper part.
 				EXPECT_NEAR(truth.face.width * 640.0 / size.width, 100.0, 10.0);
-				EXPECT_NEAR(truth.face.x + truth.face.width / 2.0, size.width / 2.0, 2.0);
+				EXPECT_NEAR(truth.face.x + truth.face.width / 2.0, size.width / 2.0,
+					    2.0);
 				EXPECT_LT(truth.face.y + truth.face.height, size.height / 2);
-				for (const handtrack::HandTruth *hand : {&truth.right, &truth.left}) {
+				for (const handtrack::HandTruth *hand :
+				     {&truth.right, &truth.left}) {
 					EXPECT_GE(hand->occluded_fraction, 0.0);
 					EXPECT_LE(hand->occluded_fraction, 1.0);
 					if (hand->visible) {
-						EXPECT_TRUE(frame.contains(cv::Point(cvRound(hand->centre.x),
-							cvRound(hand->centre.y))));
+						EXPECT_TRUE(frame.contains(
+							cv::Point(cvRound(hand->centre.x),
+								  cvRound(hand->centre.y))));
 					}
 				}
 			}
 			cv::Mat bgr;
 			SceneTruth truth;
-			EXPECT_THROW(scene.render(scene.frame_count(), bgr, truth), std::out_of_range);
+			EXPECT_THROW(scene.render(scene.frame_count(), bgr, truth),
+				     std::out_of_range);
 			EXPECT_THROW(scene.render(-1, bgr, truth), std::out_of_range);
 		}
 	}
@@ -243,26 +251,33 @@ TEST(SyntheticScene, TruthCentreIsTheCentroidOfTheSkinPixels)
 			cv::Mat bgr, labels, stats, centroids;
 			SceneTruth truth;
 			scene.render(i, bgr, truth);
-			cv::connectedComponentsWithStats(skin_pixels(bgr), labels, stats, centroids, 8);
+			cv::connectedComponentsWithStats(skin_pixels(bgr), labels, stats, centroids,
+							 8);
 			for (const handtrack::HandTruth *hand : {&truth.right, &truth.left}) {
-				SCOPED_TRACE("frame " + std::to_string(i) + " at " + std::to_string(size.width));
+				SCOPED_TRACE("frame " + std::to_string(i) + " at " +
+					     std::to_string(size.width));
 				ASSERT_TRUE(hand->visible);
 				ASSERT_EQ(hand->occluded_fraction, 0.0);
-				const int label =
-					labels.at<int>(cvRound(hand->centre.y), cvRound(hand->centre.x));
-				ASSERT_NE(label, 0) << "no skin under the truth centre " << hand->centre;
-				// Hand-sized: palm 40x50 plus fingers, not the face or a stray speck.
+				const int label = labels.at<int>(cvRound(hand->centre.y),
+								 cvRound(hand->centre.x));
+				ASSERT_NE(label, 0)
+					<< "no skin under the truth centre " << hand->centre;
+				// Hand-sized: palm 40x50 plus fingers, not the face or a stray
+				// speck.
 				const int area = stats.at<int>(label, cv::CC_STAT_AREA);
 				EXPECT_GT(area, 1800 * area_scale);
 				EXPECT_LT(area, 4000 * area_scale);
 				const cv::Point2d measured(centroids.at<double>(label, 0),
-					centroids.at<double>(label, 1));
-				// Exact up to rounding: every hand pixel is skin, and nothing next to it is.
+							   centroids.at<double>(label, 1));
+				// Exact up to rounding: every hand pixel is skin, and nothing next
+				// to it is.
 				EXPECT_NEAR(measured.x, hand->centre.x, 0.05);
 				EXPECT_NEAR(measured.y, hand->centre.y, 0.05);
 			}
-			EXPECT_NE(labels.at<int>(cvRound(truth.right.centre.y), cvRound(truth.right.centre.x)),
-				labels.at<int>(cvRound(truth.left.centre.y), cvRound(truth.left.centre.x)))
+			EXPECT_NE(labels.at<int>(cvRound(truth.right.centre.y),
+						 cvRound(truth.right.centre.x)),
+				  labels.at<int>(cvRound(truth.left.centre.y),
+						 cvRound(truth.left.centre.x)))
 				<< "the hands should be apart in 'basic'";
 		}
 	}
@@ -281,8 +296,10 @@ TEST(SyntheticScene, BackgroundIsNotSkinColoured)
 			SceneTruth truth;
 			scene.render(i, bgr, truth);
 			const cv::Mat skin = skin_pixels(bgr);
-			EXPECT_EQ(cv::countNonZero(skin(cv::Rect(0, 0, 150, 480))), 0) << name << " " << i;
-			EXPECT_EQ(cv::countNonZero(skin(cv::Rect(490, 0, 150, 480))), 0) << name << " " << i;
+			EXPECT_EQ(cv::countNonZero(skin(cv::Rect(0, 0, 150, 480))), 0)
+				<< name << " " << i;
+			EXPECT_EQ(cv::countNonZero(skin(cv::Rect(490, 0, 150, 480))), 0)
+				<< name << " " << i;
 		}
 	}
 }
@@ -297,8 +314,8 @@ TEST(SyntheticScene, CascadeFindsTheFrontalFace)
 		const Detection d = detect_faces(scene, cascade, shrink, false);
 		ASSERT_EQ(d.frontal_frames, scene.frame_count());
 		EXPECT_GE(d.found, 0.95 * d.frontal_frames)
-			<< "at " << 640 / shrink << "x" << 480 / shrink << ": found in " << d.found << " of "
-			<< d.frontal_frames << " frames";
+			<< "at " << 640 / shrink << "x" << 480 / shrink << ": found in " << d.found
+			<< " of " << d.frontal_frames << " frames";
 	}
 }
 
@@ -318,13 +335,14 @@ TEST(SyntheticScene, CascadeFindsTheFrontalFaceInVariants)
 		const char *what;
 	};
 	for (const Case &c : {Case{full, 1.0, true, "640x480 equalised"},
-			Case{full, 2.0, true, "640x480 resized to 320x240, equalised"},
-			Case{small, 1.0, false, "rendered at 320x240"},
-			Case{small, 1.0, true, "rendered at 320x240, equalised"}}) {
+			      Case{full, 2.0, true, "640x480 resized to 320x240, equalised"},
+			      Case{small, 1.0, false, "rendered at 320x240"},
+			      Case{small, 1.0, true, "rendered at 320x240, equalised"}}) {
 		const Detection d = detect_faces(c.scene, cascade, c.shrink, c.equalise, 4);
 		ASSERT_GT(d.frontal_frames, 0);
 		EXPECT_GE(d.found, 0.95 * d.frontal_frames)
-			<< c.what << ": found in " << d.found << " of " << d.frontal_frames << " frames";
+			<< c.what << ": found in " << d.found << " of " << d.frontal_frames
+			<< " frames";
 	}
 }
 
@@ -358,11 +376,12 @@ TEST(SyntheticScene, FaceCentreIsMostlyPlainSkin)
 		const int min_side = cvRound(48.0 * size.width / 640.0);
 		cascade.detectMultiScale(grey, faces, 1.1, 3, 0, cv::Size(min_side, min_side));
 		ASSERT_FALSE(faces.empty());
-		const cv::Rect face = *std::max_element(faces.begin(), faces.end(),
+		const cv::Rect face = *std::max_element(
+			faces.begin(), faces.end(),
 			[](const cv::Rect &a, const cv::Rect &b) { return a.area() < b.area(); });
 		cv::Mat disc = cv::Mat::zeros(bgr.size(), CV_8U);
-		cv::circle(disc, (face.tl() + face.br()) / 2, cvRound(0.2 * face.width), cv::Scalar(255),
-			cv::FILLED);
+		cv::circle(disc, (face.tl() + face.br()) / 2, cvRound(0.2 * face.width),
+			   cv::Scalar(255), cv::FILLED);
 		const cv::Mat skin = skin_pixels(bgr) & disc;
 		const double fraction =
 			static_cast<double>(cv::countNonZero(skin)) / cv::countNonZero(disc);
@@ -404,13 +423,15 @@ TEST(SyntheticScene, StillHandDoesNotMoveForTwoSeconds)
 	for (int i = 1; i < 60; ++i) {
 		scene.render(i, bgr, truth);
 		EXPECT_EQ(truth.right.centre, first.right.centre) << "frame " << i;
-		left_travel = std::max(left_travel, cv::norm(truth.left.centre - first.left.centre));
+		left_travel =
+			std::max(left_travel, cv::norm(truth.left.centre - first.left.centre));
 	}
 	EXPECT_GT(left_travel, 20.0) << "the other hand should move meanwhile";
 	double right_travel = 0.0;
 	for (int i = 60; i < scene.frame_count(); ++i) {
 		scene.render(i, bgr, truth);
-		right_travel = std::max(right_travel, cv::norm(truth.right.centre - first.right.centre));
+		right_travel =
+			std::max(right_travel, cv::norm(truth.right.centre - first.right.centre));
 	}
 	EXPECT_GT(right_travel, 20.0) << "and then the still hand moves";
 }
@@ -500,7 +521,8 @@ TEST(SyntheticScene, DistractorIsSkinColouredAndAwayFromTheHands)
 		EXPECT_GT(ball_pixels, 600) << "frame " << i;
 		const cv::Rect ball = cv::boundingRect(changed);
 		for (const handtrack::HandTruth *hand : {&truth.right, &truth.left}) {
-			const cv::Point2d ball_centre(ball.x + ball.width / 2.0, ball.y + ball.height / 2.0);
+			const cv::Point2d ball_centre(ball.x + ball.width / 2.0,
+						      ball.y + ball.height / 2.0);
 			EXPECT_GT(cv::norm(ball_centre - hand->centre), 120.0) << "frame " << i;
 		}
 		EXPECT_EQ((ball & truth.face).area(), 0) << "frame " << i;
@@ -511,8 +533,9 @@ TEST(SyntheticScene, DistractorIsSkinColouredAndAwayFromTheHands)
 TEST(SyntheticScene, RwthFollowsTheRecordingOrSaysItFellBack)
 {
 	const auto &list = SyntheticScene::scenes();
-	const auto rwth = std::find_if(list.begin(), list.end(),
-		[](const handtrack::SceneInfo &info) { return info.name == "rwth"; });
+	const auto rwth =
+		std::find_if(list.begin(), list.end(),
+			     [](const handtrack::SceneInfo &info) { return info.name == "rwth"; });
 	ASSERT_NE(rwth, list.end());
 	const bool fallback = rwth->description.find("FALLBACK") != std::string::npos;
 	const SyntheticScene scene("rwth");

@@ -23,6 +23,7 @@
 
 #include <cmath>
 
+using handtrack::associate;
 using handtrack::Association;
 using handtrack::BackgroundConfig;
 using handtrack::BackgroundModel;
@@ -32,19 +33,19 @@ using handtrack::Config;
 using handtrack::FrameResult;
 using handtrack::HandState;
 using handtrack::HandTracker;
+using handtrack::index;
 using handtrack::SceneTruth;
 using handtrack::Side;
 using handtrack::SyntheticScene;
 using handtrack::Tracker;
-using handtrack::associate;
-using handtrack::index;
 
-namespace {
+namespace
+{
 
 // ---- the repair through its pieces ----
 
 const cv::Size kSmall(200, 100);
-const cv::Rect kRightRect(10, 80, 12, 6);  // centre (15.5, 82.5)
+const cv::Rect kRightRect(10, 80, 12, 6); // centre (15.5, 82.5)
 const cv::Rect kLeftRect(170, 70, 6, 12); // centre (172.5, 75.5)
 
 cv::Mat draw(const std::vector<cv::Rect> &rects, cv::Size size = kSmall)
@@ -155,7 +156,8 @@ TEST(StationaryRepairPieces, NoSkinInHullNothingRestored)
 
 // ---- the repair end to end ----
 
-namespace {
+namespace
+{
 
 // The signer from the renderer's "basic" scene at 320 x 240, with two
 // changes that make every stage exact:
@@ -227,7 +229,8 @@ TEST(StationaryRepairEndToEnd, StillHandsKeptByRepair)
 	for (int i = 0; i < StillHands::kFrames; ++i) {
 		const FrameResult r = tracker->process(scene.frame(i));
 		ASSERT_TRUE(r.face_detected_this_frame)
-		    << "precondition: the cascade finds the renderer's face (frame " << i << ")";
+			<< "precondition: the cascade finds the renderer's face (frame " << i
+			<< ")";
 		if (i < StillHands::kAppear) {
 			EXPECT_EQ(r.hand(Side::Right).state, HandState::Lost) << i;
 			EXPECT_EQ(r.clusters, 0) << i;
@@ -282,7 +285,8 @@ TEST(StationaryRepairEndToEnd, StillHandsLostWithoutRepair)
 
 // ---- background model ----
 
-namespace {
+namespace
+{
 
 // A plain MOG2 with the thesis' parameters, driven by the test: it learns
 // (automatic rate) on the frames learn(i) says, and only classifies (rate 0)
@@ -377,7 +381,7 @@ TEST(BackgroundModelTest, ConstantThenChangedMatchesReference)
 		const BackgroundConfig config = Config::thesis().background;
 		BackgroundModel model(config);
 		auto reference = cv::createBackgroundSubtractorMOG2(
-		    config.history, config.var_threshold, config.detect_shadows);
+			config.history, config.var_threshold, config.detect_shadows);
 		cv::Mat fg;
 		for (int i = 0; i <= n; ++i) {
 			const cv::Mat &frame = i < n ? still : changed;

@@ -21,7 +21,8 @@
 using namespace handtrack;
 namespace fs = std::filesystem;
 
-namespace {
+namespace
+{
 
 int fail(const std::string &message)
 {
@@ -60,32 +61,34 @@ int run_command(const std::string &uri, const std::string &preset, const std::st
 	std::printf("# source %s, preset %s; frame right(x,y,state) left(x,y,state)\n", uri.c_str(),
 		    preset.c_str());
 	const bool ok = run_source(
-	    config, uri, run, &error,
-	    [&](long i, long) {
-		    const FrameResult &r = run.results.empty() ? FrameResult{} : run.results.back();
-		    (void)i;
-		    std::printf("%lld", static_cast<long long>(r.frame));
-		    for (Side s : kSides) {
-			    const HandEstimate &h = r.hand(s);
-			    if (h.has_position)
-				    std::printf("  %s %.1f %.1f %s", side_name(s), h.ellipse.cx,
-						h.ellipse.cy, state_name(h.state));
-			    else
-				    std::printf("  %s - - %s", side_name(s), state_name(h.state));
-		    }
-		    if (!run.truth.empty()) {
-			    const SceneTruth &t = run.truth.back();
-			    std::printf("  | truth");
-			    for (const HandTruth *h : {&t.right, &t.left})
-				    if (h->visible)
-					    std::printf(" %.1f %.1f", h->centre.x, h->centre.y);
-				    else
-					    std::printf(" - -");
-		    }
-		    std::printf("\n");
-		    std::fflush(stdout);
-	    },
-	    debug_dir);
+		config, uri, run, &error,
+		[&](long i, long) {
+			const FrameResult &r =
+				run.results.empty() ? FrameResult{} : run.results.back();
+			(void)i;
+			std::printf("%lld", static_cast<long long>(r.frame));
+			for (Side s : kSides) {
+				const HandEstimate &h = r.hand(s);
+				if (h.has_position)
+					std::printf("  %s %.1f %.1f %s", side_name(s), h.ellipse.cx,
+						    h.ellipse.cy, state_name(h.state));
+				else
+					std::printf("  %s - - %s", side_name(s),
+						    state_name(h.state));
+			}
+			if (!run.truth.empty()) {
+				const SceneTruth &t = run.truth.back();
+				std::printf("  | truth");
+				for (const HandTruth *h : {&t.right, &t.left})
+					if (h->visible)
+						std::printf(" %.1f %.1f", h->centre.x, h->centre.y);
+					else
+						std::printf(" - -");
+			}
+			std::printf("\n");
+			std::fflush(stdout);
+		},
+		debug_dir);
 	if (!ok)
 		return fail(error);
 	return 0;
@@ -98,11 +101,14 @@ void print_trace(const std::string &name, double radius, const ClipRun &run,
 {
 	for (size_t f = 0; f < run.results.size() && f < labels.size(); ++f) {
 		std::printf("%s %3zu face=%c", name.c_str(), f,
-			    run.results[f].face_detected_this_frame ? 'D' : (run.results[f].face ? 'h' : '-'));
+			    run.results[f].face_detected_this_frame
+				    ? 'D'
+				    : (run.results[f].face ? 'h' : '-'));
 		for (Side s : kSides) {
 			const auto &e = run.positions[f][index(s)];
 			const auto &l = labels[f].hand[index(s)];
-			std::printf(" | %c %-8s", side_name(s)[0], state_name(run.results[f].hand(s).state));
+			std::printf(" | %c %-8s", side_name(s)[0],
+				    state_name(run.results[f].hand(s).state));
 			if (e)
 				std::printf(" est %6.1f %6.1f", e->x, e->y);
 			else
@@ -137,8 +143,8 @@ int scenes_eval_command(const std::string &preset, double radius, const std::str
 		ClipRun run;
 		if (!run_source(config, "synthetic:" + scene.name, run, &error,
 				[&](long f, long total) {
-					progress.update(scene.name + " frame " + std::to_string(f) + "/" +
-							std::to_string(total));
+					progress.update(scene.name + " frame " + std::to_string(f) +
+							"/" + std::to_string(total));
 				}))
 			return fail(error);
 		std::vector<LabelRow> labels(run.truth.size());
@@ -160,14 +166,15 @@ int scenes_eval_command(const std::string &preset, double radius, const std::str
 					worst[h] = std::max(worst[h], d);
 				}
 		progress.done();
-		std::printf("%-14s %6d %8.3f (%3d) %8.3f (%3d) %9.1f %9.1f %6d\n", scene.name.c_str(),
-			    s.frames, s.hands[0].lambda(), s.hands[0].evaluated, s.hands[1].lambda(),
-			    s.hands[1].evaluated, worst[0], worst[1], s.swaps);
-		j.push_back({{"name", scene.name},
-			     {"frames", s.frames},
-			     {"right", {{"lambda", s.hands[0].lambda()}, {"max_error_px", worst[0]}}},
-			     {"left", {{"lambda", s.hands[1].lambda()}, {"max_error_px", worst[1]}}},
-			     {"swaps", s.swaps}});
+		std::printf("%-14s %6d %8.3f (%3d) %8.3f (%3d) %9.1f %9.1f %6d\n",
+			    scene.name.c_str(), s.frames, s.hands[0].lambda(), s.hands[0].evaluated,
+			    s.hands[1].lambda(), s.hands[1].evaluated, worst[0], worst[1], s.swaps);
+		j.push_back(
+			{{"name", scene.name},
+			 {"frames", s.frames},
+			 {"right", {{"lambda", s.hands[0].lambda()}, {"max_error_px", worst[0]}}},
+			 {"left", {{"lambda", s.hands[1].lambda()}, {"max_error_px", worst[1]}}},
+			 {"swaps", s.swaps}});
 	}
 	if (!json_path.empty()) {
 		std::ofstream f(json_path);
@@ -209,20 +216,21 @@ int eval_command(const EvalOptions &o)
 		if (!o.only.empty() && c.name != o.only)
 			continue;
 		std::vector<LabelRow> labels;
-		if (!read_labels((fs::path(o.clips) / "labels" / (c.name + ".csv")).string(), labels,
-				 &error))
+		if (!read_labels((fs::path(o.clips) / "labels" / (c.name + ".csv")).string(),
+				 labels, &error))
 			return fail(error);
 		ClipRun run;
 		const std::string uri = "file:" + (fs::path(o.clips) / c.file).string();
 		const std::string dbg = o.debug_dir.empty() ? "" : o.debug_dir + "/" + c.name;
 		if (!run_source(
-			config, uri, run, &error,
-			[&](long f, long total) {
-				progress.update("[" + std::to_string(i + 1) + "/" +
-						std::to_string(clips.size()) + "] " + c.name + " frame " +
-						std::to_string(f) + "/" + std::to_string(total));
-			},
-			dbg))
+			    config, uri, run, &error,
+			    [&](long f, long total) {
+				    progress.update("[" + std::to_string(i + 1) + "/" +
+						    std::to_string(clips.size()) + "] " + c.name +
+						    " frame " + std::to_string(f) + "/" +
+						    std::to_string(total));
+			    },
+			    dbg))
 			return fail(error);
 		if (run.positions.size() != labels.size())
 			std::fprintf(stderr,
@@ -243,8 +251,8 @@ int eval_command(const EvalOptions &o)
 		char hand[2][32];
 		for (int h = 0; h < 2; ++h) {
 			if (s.hands[h].evaluated)
-				std::snprintf(hand[h], sizeof hand[h], "%.3f (%d)", s.hands[h].lambda(),
-					      s.hands[h].evaluated);
+				std::snprintf(hand[h], sizeof hand[h], "%.3f (%d)",
+					      s.hands[h].lambda(), s.hands[h].evaluated);
 			else
 				std::snprintf(hand[h], sizeof hand[h], "-");
 		}
@@ -252,7 +260,8 @@ int eval_command(const EvalOptions &o)
 			    hand[0], hand[1], s.swaps);
 	}
 	std::printf("overall: mean_lambda %.3f over %d hands, success_rate %.3f, swaps %d\n",
-		    overall.mean_lambda, overall.evaluated_hands, overall.success_rate, overall.swaps);
+		    overall.mean_lambda, overall.evaluated_hands, overall.success_rate,
+		    overall.swaps);
 
 	if (!o.json.empty()) {
 		nlohmann::json j;
@@ -265,7 +274,8 @@ int eval_command(const EvalOptions &o)
 			c["frames"] = s.frames;
 			for (Side side : kSides) {
 				const HandScore &h = s.hands[index(side)];
-				c[side_name(side)] = {{"lambda", h.lambda()}, {"evaluated", h.evaluated}};
+				c[side_name(side)] = {{"lambda", h.lambda()},
+						      {"evaluated", h.evaluated}};
 			}
 			c["swaps"] = s.swaps;
 			j["clips"].push_back(c);
@@ -294,28 +304,36 @@ int main(int argc, char **argv)
 
 	std::string run_uri = "synthetic", run_preset = "default", run_debug;
 	auto *run = app.add_subcommand("run", "Track a source and print both hands per frame");
-	run->add_option("--source", run_uri, "file:PATH or synthetic[:SCENE]")->capture_default_str();
+	run->add_option("--source", run_uri, "file:PATH or synthetic[:SCENE]")
+		->capture_default_str();
 	run->add_option("--preset", run_preset, "thesis or default")->capture_default_str();
-	run->add_option("--overlay", run_debug, "Write an overlay PNG per frame into this directory");
+	run->add_option("--overlay", run_debug,
+			"Write an overlay PNG per frame into this directory");
 
 	EvalOptions eo;
-	auto *eval = app.add_subcommand("eval", "Score tracking on annotated clips (ALGORITHM.md 4)");
+	auto *eval =
+		app.add_subcommand("eval", "Score tracking on annotated clips (ALGORITHM.md 4)");
 	eval->add_option("--mode", eo.mode, "Configuration: T")->capture_default_str();
 	eval->add_option("--preset", eo.preset, "thesis or default")->capture_default_str();
 	eval->add_option("--clips", eo.clips, "Directory with clips.csv and labels/")->required();
 	eval->add_option("--json", eo.json, "Write the scores as JSON to this file");
-	eval->add_option("--report", eo.report, "Write a Markdown report with plots into this directory");
+	eval->add_option("--report", eo.report,
+			 "Write a Markdown report with plots into this directory");
 	eval->add_option("--clip", eo.only, "Evaluate only the clip of this name");
-	eval->add_option("--overlay", eo.debug_dir, "Write overlay PNGs per clip into this directory");
+	eval->add_option("--overlay", eo.debug_dir,
+			 "Write overlay PNGs per clip into this directory");
 	eval->add_flag("--trace", eo.trace, "Print every frame's estimates, labels and errors");
 
-	auto *scenes = app.add_subcommand("scenes", "List the synthetic scenes, or score the tracker on them");
+	auto *scenes = app.add_subcommand(
+		"scenes", "List the synthetic scenes, or score the tracker on them");
 	bool scenes_score = false;
 	std::string scenes_preset = "default", scenes_json;
 	double scenes_radius = 10.0;
-	scenes->add_flag("--score", scenes_score, "Track every scene and score it against its exact truth");
+	scenes->add_flag("--score", scenes_score,
+			 "Track every scene and score it against its exact truth");
 	scenes->add_option("--preset", scenes_preset, "thesis or default")->capture_default_str();
-	scenes->add_option("--radius", scenes_radius, "Correct within this many pixels")->capture_default_str();
+	scenes->add_option("--radius", scenes_radius, "Correct within this many pixels")
+		->capture_default_str();
 	scenes->add_option("--json", scenes_json, "Write the scores as JSON to this file");
 	std::string config_preset = "default";
 	auto *config = app.add_subcommand("config", "Print every parameter of a preset");

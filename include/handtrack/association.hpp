@@ -12,7 +12,8 @@
 #include <optional>
 #include <vector>
 
-namespace handtrack {
+namespace handtrack
+{
 
 struct Association {
 	// Per hypothesis: index into the cluster list, or -1.

@@ -8,9 +8,11 @@
 #include <opencv2/core.hpp>
 #include <opencv2/video/background_segm.hpp>
 
-namespace handtrack {
+namespace handtrack
+{
 
-class BackgroundModel {
+class BackgroundModel
+{
 public:
 	explicit BackgroundModel(const BackgroundConfig &config);
 	void apply(const cv::Mat &bgr, cv::Mat &foreground);

@@ -12,7 +12,8 @@
 #include <string>
 #include <vector>
 
-namespace handtrack {
+namespace handtrack
+{
 
 using FramePositions = std::array<std::optional<cv::Point2d>, 2>;
 

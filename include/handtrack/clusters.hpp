@@ -10,7 +10,8 @@
 
 #include <vector>
 
-namespace handtrack {
+namespace handtrack
+{
 
 struct Cluster {
 	int label = 0; // value in the label image
@@ -20,7 +21,8 @@ struct Cluster {
 	Ellipse ellipse; // at the tracking ellipse scale
 };
 
-class ClusterFinder {
+class ClusterFinder
+{
 public:
 	explicit ClusterFinder(const ClusterConfig &config, double ellipse_scale);
 	// min_area: the size filter for this frame (quarter face area, or the

@@ -8,11 +8,12 @@
 #include <string_view>
 #include <vector>
 
-namespace handtrack {
+namespace handtrack
+{
 
 struct FaceConfig {
 	std::string cascade_path =
-	    "/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml";
+		"/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml";
 	double scale_factor = 1.1; // cv::CascadeClassifier::detectMultiScale
 	int min_neighbors = 3;
 	double min_size_fraction = 0.1; // smallest face, as a fraction of the frame height
@@ -27,7 +28,8 @@ struct FaceConfig {
 	// relocate_after_frames. 0 = accept every detection, as the thesis does.
 	double max_jump_widths = 0.0;
 	int relocate_after_frames = 30;
-	double max_centre_height = 1.0; // a face centre below this fraction of the height is no face
+	double max_centre_height =
+		1.0; // a face centre below this fraction of the height is no face
 };
 
 struct SkinConfig {
@@ -41,19 +43,19 @@ struct SkinConfig {
 	// Divide the face histogram by the whole frame's colour histogram (a Bayes
 	// ratio), so that colours common in the background lose probability.
 	bool background_ratio = false;
-	double ratio_prior = 0.0;      // weight of the frame histogram in the ratio
-	int min_value = 0;             // ignore pixels darker than this (V channel)
-	int min_saturation = 0;        // ignore greyish pixels (S channel)
+	double ratio_prior = 0.0;       // weight of the frame histogram in the ratio
+	int min_value = 0;              // ignore pixels darker than this (V channel)
+	int min_saturation = 0;         // ignore greyish pixels (S channel)
 	double model_update_rate = 1.0; // 1 = replace the model on each face; <1 = blend
 	int probability_blur = 0;       // Gaussian smoothing radius of the map, pixels (0 = none)
 };
 
 struct BackgroundConfig {
 	bool enabled = true;
-	int history = 500;          // MOG2 defaults (Zivkovic 2004, OpenCV 4.6)
+	int history = 500; // MOG2 defaults (Zivkovic 2004, OpenCV 4.6)
 	double var_threshold = 16.0;
-	bool detect_shadows = true; // shadows are marked 127 and do not count as foreground
-	int update_every = 2;       // the model learns on every N-th frame
+	bool detect_shadows = true;  // shadows are marked 127 and do not count as foreground
+	int update_every = 2;        // the model learns on every N-th frame
 	double learning_rate = -1.0; // -1 = OpenCV's automatic rate
 	// Where foreground is required. Everywhere: skin AND foreground, the
 	// thesis' rule. FaceZone: only inside the zone of the face and neck
@@ -69,7 +71,7 @@ struct BackgroundConfig {
 };
 
 struct ClusterConfig {
-	int noise_min_area = 10;            // components below this many pixels are noise
+	int noise_min_area = 10;              // components below this many pixels are noise
 	double min_area_face_fraction = 0.25; // drop components smaller than this x face area
 	// With no face known, the size filter uses this fraction of the frame area instead.
 	double min_area_frame_fraction = 0.002;
@@ -78,8 +80,8 @@ struct ClusterConfig {
 };
 
 struct TrackingConfig {
-	double ellipse_scale = 1.0; // ellipse axes = scale x sqrt(eigenvalue)
-	bool predict = true;        // C(t) = 2 C(t-1) - C(t-2)
+	double ellipse_scale = 1.0;    // ellipse axes = scale x sqrt(eigenvalue)
+	bool predict = true;           // C(t) = 2 C(t-1) - C(t-2)
 	double velocity_damping = 1.0; // 1 = the thesis' constant velocity
 	// While both hands share one cluster, each centre is this blend of its
 	// prediction and its assigned pixels' mean, and its shape is held

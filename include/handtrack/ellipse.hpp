@@ -4,7 +4,8 @@
 
 #include "handtrack/types.hpp"
 
-namespace handtrack {
+namespace handtrack
+{
 
 // First and second raw moments of a pixel set: everything an ellipse needs.
 struct PixelMoments {
@@ -36,13 +37,12 @@ struct PixelMoments {
 // self-adjoint solver); theta = orientation of the major eigenvector, in
 // (-pi/2, pi/2]. Returns false for fewer than one pixel. Degenerate axes are
 // clamped to min_axis so that D stays finite.
-bool ellipse_from_moments(const PixelMoments &m, double scale, Ellipse &out,
-			  double min_axis = 0.5);
+bool ellipse_from_moments(const PixelMoments &m, double scale, Ellipse &out, double min_axis = 0.5);
 
 // Closed form of the same ellipse, as the thesis writes it (Lambda, l1, l2);
 // kept as an independent oracle for ellipse_from_moments.
-bool ellipse_from_covariance(double cx, double cy, double sxx, double sxy, double syy,
-			     double scale, Ellipse &out, double min_axis = 0.5);
+bool ellipse_from_covariance(double cx, double cy, double sxx, double sxy, double syy, double scale,
+			     Ellipse &out, double min_axis = 0.5);
 
 // D(p, h): < 1 inside, = 1 on the boundary, > 1 outside.
 double ellipse_distance(const Ellipse &h, double x, double y);

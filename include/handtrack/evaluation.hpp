@@ -9,7 +9,8 @@
 #include <string>
 #include <vector>
 
-namespace handtrack {
+namespace handtrack
+{
 
 struct ClipEntry {
 	std::string name;
@@ -57,7 +58,7 @@ ClipScore score_clip(const std::string &name, double radius,
 		     const std::vector<LabelRow> &labels);
 
 struct OverallScore {
-	double mean_lambda = 0.0;  // mean over every evaluated (clip, hand)
+	double mean_lambda = 0.0; // mean over every evaluated (clip, hand)
 	// Fraction of clips that succeed: a clip succeeds when the mean lambda of
 	// its evaluated hands is above 0.7.
 	double success_rate = 0.0;

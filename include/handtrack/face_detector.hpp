@@ -12,9 +12,11 @@
 #include <optional>
 #include <string>
 
-namespace handtrack {
+namespace handtrack
+{
 
-class FaceDetector {
+class FaceDetector
+{
 public:
 	explicit FaceDetector(const FaceConfig &config);
 	// False (with *error) when the cascade file cannot be loaded.
@@ -22,7 +24,7 @@ public:
 
 	struct Result {
 		std::optional<cv::Rect> face; // the face to use this frame
-		bool detected = false;       // true when the cascade itself found it now
+		bool detected = false;        // true when the cascade itself found it now
 	};
 	Result process(const cv::Mat &bgr, const cv::Mat &grey);
 	void reset();

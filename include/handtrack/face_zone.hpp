@@ -7,7 +7,8 @@
 
 #include <opencv2/core.hpp>
 
-namespace handtrack {
+namespace handtrack
+{
 
 struct FaceZone {
 	Ellipse face; // alpha = half width, beta = half height, theta = 0

@@ -12,9 +12,11 @@
 #include <optional>
 #include <vector>
 
-namespace handtrack {
+namespace handtrack
+{
 
-class HandTracker {
+class HandTracker
+{
 public:
 	explicit HandTracker(const TrackingConfig &config);
 
@@ -58,14 +60,14 @@ public:
 private:
 	struct Hand {
 		bool active = false;
-		Ellipse ellipse;  // the hypothesis
-		Ellipse reported; // what is reported: the hand end of the hypothesis' pixels
+		Ellipse ellipse;     // the hypothesis
+		Ellipse reported;    // what is reported: the hand end of the hypothesis' pixels
 		cv::Point2d prev[2]; // centres at t-1 and t-2
 		int history = 0;     // centres known (0, 1, 2+)
 		int missed = 0;
 		std::vector<cv::Point> hull;
 		bool ever = false;
-		cv::Mat templ;       // grey patch of the hand, last seen on its own
+		cv::Mat templ; // grey patch of the hand, last seen on its own
 		cv::Point2d centre_in_templ;
 	};
 	// Where hand h's template matches best near its prediction, if well enough.
@@ -83,8 +85,8 @@ private:
 				 const std::vector<int> &candidates, const cv::Size &frame,
 				 const FaceZone *face, const std::vector<int> *moving);
 	void take(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels);
-	static void cluster_hull(const Cluster &c, const cv::Mat &labels, std::vector<cv::Point> &hull,
-				 std::vector<cv::Point> &scratch);
+	static void cluster_hull(const Cluster &c, const cv::Mat &labels,
+				 std::vector<cv::Point> &hull, std::vector<cv::Point> &scratch);
 
 	TrackingConfig config_;
 	std::array<Hand, 2> hands_;

@@ -7,7 +7,8 @@
 #include <string>
 #include <vector>
 
-namespace handtrack {
+namespace handtrack
+{
 
 struct ReportMeta {
 	std::string mode;   // "T"

@@ -7,9 +7,11 @@
 
 #include <opencv2/core.hpp>
 
-namespace handtrack {
+namespace handtrack
+{
 
-class SkinModel {
+class SkinModel
+{
 public:
 	explicit SkinModel(const SkinConfig &config);
 

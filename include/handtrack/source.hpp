@@ -13,15 +13,17 @@
 #include <string>
 #include <string_view>
 
-namespace handtrack {
+namespace handtrack
+{
 
 struct FrameInfo {
-	std::int64_t sequence = 0;     // 0, 1, 2, ... in capture order
-	std::int64_t timestamp_ns = 0; // capture time on the steady clock (or the video's clock)
+	std::int64_t sequence = 0;       // 0, 1, 2, ... in capture order
+	std::int64_t timestamp_ns = 0;   // capture time on the steady clock (or the video's clock)
 	std::optional<SceneTruth> truth; // exact ground truth, synthetic sources only
 };
 
-class FrameSource {
+class FrameSource
+{
 public:
 	virtual ~FrameSource() = default;
 	// Fills bgr (CV_8UC3) and info; false at the end of the stream.

@@ -10,7 +10,8 @@
 #include <string_view>
 #include <vector>
 
-namespace handtrack {
+namespace handtrack
+{
 
 struct HandTruth {
 	// Centroid of the hand's full drawn shape (palm + fingers, not the sleeve), in pixels,
@@ -33,7 +34,8 @@ struct SceneInfo {
 	std::string description;
 };
 
-class SyntheticScene {
+class SyntheticScene
+{
 public:
 	// The scenes this renderer knows. The "rwth" entry says where its trajectory comes from
 	// ($HANDTRACK_DATA, else ../shared/data from the working directory, else the source tree
@@ -58,7 +60,16 @@ public:
 	void render(int index, cv::Mat &bgr, SceneTruth &truth) const;
 
 private:
-	enum class Kind { Basic, Crossing, Occlusion, Still, Distractor, Illumination, FaceTurn, Rwth };
+	enum class Kind {
+		Basic,
+		Crossing,
+		Occlusion,
+		Still,
+		Distractor,
+		Illumination,
+		FaceTurn,
+		Rwth
+	};
 	enum class HeadView { Frontal, Profile, Back };
 	struct HandPose;  // defined in synthetic_scene.cpp
 	struct FramePlan; // everything that moves in one frame, from the index alone
@@ -71,11 +82,11 @@ private:
 	cv::Size size_;
 	int frames_ = 0;
 	Kind kind_ = Kind::Basic;
-	double scale_ = 1.0;  // pixels per unit of the 640x480 design space
+	double scale_ = 1.0; // pixels per unit of the 640x480 design space
 	cv::Point2d origin_; // where the design space's (0, 0) lands
 	cv::Mat background_; // rendered once: wall, torso, upper arms, neck, frontal head
 	cv::Mat background_profile_, background_back_; // "face_turn" only: the turned head
-	cv::Mat person_mask_; // the person in background_, so the distractor passes behind
+	cv::Mat person_mask_;  // the person in background_, so the distractor passes behind
 	cv::Mat skin_texture_; // CV_32FC3 offsets added to the skin tone, in hand-local pixels
 	// "rwth": per-frame palm centres in design units, from the recording or the fallback.
 	std::vector<cv::Point2d> recorded_right_, recorded_left_;

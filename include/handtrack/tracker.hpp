@@ -11,7 +11,8 @@
 #include <memory>
 #include <string>
 
-namespace handtrack {
+namespace handtrack
+{
 
 // Intermediate images of the last frame, for tests and the overlay.
 struct TrackerDebug {
@@ -19,7 +20,8 @@ struct TrackerDebug {
 	cv::Mat skin_prob, skin, foreground, fg_skin, labels;
 };
 
-class Tracker {
+class Tracker
+{
 public:
 	// Returns null (with *error) when a stage cannot start (missing cascade).
 	static std::unique_ptr<Tracker> create(const Config &config, std::string *error);

@@ -7,7 +7,8 @@
 #include <cstdint>
 #include <optional>
 
-namespace handtrack {
+namespace handtrack
+{
 
 // The thesis' hypothesis h = (cx, cy, alpha, beta, theta): centre, semi-axes
 // (alpha >= beta) and orientation of the major axis in radians, image
@@ -23,8 +24,14 @@ struct Ellipse {
 // The signer's own hands. RIGHT usually appears on the image's left.
 enum class Side : int { Right = 0, Left = 1 };
 constexpr std::array<Side, 2> kSides{Side::Right, Side::Left};
-constexpr int index(Side s) { return static_cast<int>(s); }
-constexpr Side other(Side s) { return s == Side::Right ? Side::Left : Side::Right; }
+constexpr int index(Side s)
+{
+	return static_cast<int>(s);
+}
+constexpr Side other(Side s)
+{
+	return s == Side::Right ? Side::Left : Side::Right;
+}
 const char *side_name(Side s);
 
 enum class HandState : int {
