@@ -42,8 +42,9 @@ Config Config::defaults()
 	c.skin.background_ratio = true;
 	c.skin.ratio_prior = 0.0005;
 
-	c.clusters.open_radius = 1;
-	c.clusters.close_radius = 2;
+	c.clusters.open_radius = 0;
+	c.clusters.close_radius = 0;
+	c.clusters.fill_skin_radius = 1;
 	c.clusters.min_area_face_fraction = 0.05;
 
 	c.background.require = BackgroundConfig::Require::Everywhere;
@@ -267,6 +268,8 @@ const std::vector<Field> &fields()
 				       &ClusterConfig::open_radius));
 		v.push_back(make_field(cl, "close_radius", &Config::clusters,
 				       &ClusterConfig::close_radius));
+		v.push_back(make_field(cl, "fill_skin_radius", &Config::clusters,
+				       &ClusterConfig::fill_skin_radius));
 		v.push_back(make_field(tr, "ellipse_scale", &Config::tracking, &T::ellipse_scale));
 		v.push_back(make_field(tr, "predict", &Config::tracking, &T::predict));
 		v.push_back(make_field(tr, "velocity_damping", &Config::tracking,
@@ -385,6 +388,7 @@ bool Config::validate(std::string *error) const
 		{"clusters.min_area_frame_fraction", clusters.min_area_frame_fraction, 0, 1},
 		{"clusters.open_radius", double(clusters.open_radius), 0, 50},
 		{"clusters.close_radius", double(clusters.close_radius), 0, 50},
+	    {"clusters.fill_skin_radius", double(clusters.fill_skin_radius), 0, 50},
 		{"tracking.ellipse_scale", tracking.ellipse_scale, 0.1, 10},
 		{"tracking.velocity_damping", tracking.velocity_damping, 0, 2},
 		{"tracking.merge_momentum", tracking.merge_momentum, 0, 1},

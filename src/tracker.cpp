@@ -18,6 +18,10 @@ struct Tracker::Impl {
 	    : config(c), face(c.face), skin(c.skin), background(c.background),
 	      clusters(c.clusters, c.tracking.ellipse_scale), hands(c.tracking)
 	{
+		const int r = c.clusters.fill_skin_radius;
+		if (r > 0)
+			fill_kernel =
+			    cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
 	}
 
 	Config config;
@@ -29,6 +33,7 @@ struct Tracker::Impl {
 
 	std::int64_t frame = 0;
 	TrackerDebug dbg;
+	cv::Mat filled, fill_kernel;
 	cv::Mat grey, hsv, repair_mask, zone_mask, motion, init_labels;
 	std::vector<Cluster> init_found;
 	std::vector<int> candidates, moving;
@@ -63,6 +68,14 @@ struct Tracker::Impl {
 	void label_and_associate(const std::optional<cv::Rect> &face_box)
 	{
 		cv::bitwise_and(dbg.skin, dbg.foreground, dbg.fg_skin);
+		if (config.clusters.fill_skin_radius > 0) {
+			// MOG2 sees a moving hand's edges better than its uniform inside;
+			// a closing bounded by the skin mask fills those holes without
+			// bridging to other skin across non-skin gaps.
+			cv::morphologyEx(dbg.fg_skin, filled, cv::MORPH_CLOSE, fill_kernel);
+			cv::bitwise_and(filled, dbg.skin, filled);
+			cv::bitwise_or(dbg.fg_skin, filled, dbg.fg_skin);
+		}
 		const cv::Rect *fp = face_box ? &*face_box : nullptr;
 		clusters.find(dbg.fg_skin, clusters.min_area(dbg.frame.size(), fp), dbg.labels,
 			      found);

@@ -77,6 +77,9 @@ struct ClusterConfig {
 	double min_area_frame_fraction = 0.002;
 	int open_radius = 0;  // morphological opening before labelling (0 = none)
 	int close_radius = 0; // morphological closing before labelling (0 = none)
+	// Closing of the foreground-skin image kept only where the skin mask is
+	// set: fills holes inside a hand (0 = none).
+	int fill_skin_radius = 0;
 };
 
 struct TrackingConfig {
