@@ -388,7 +388,7 @@ bool Config::validate(std::string *error) const
 		{"clusters.min_area_frame_fraction", clusters.min_area_frame_fraction, 0, 1},
 		{"clusters.open_radius", double(clusters.open_radius), 0, 50},
 		{"clusters.close_radius", double(clusters.close_radius), 0, 50},
-	    {"clusters.fill_skin_radius", double(clusters.fill_skin_radius), 0, 50},
+		{"clusters.fill_skin_radius", double(clusters.fill_skin_radius), 0, 50},
 		{"tracking.ellipse_scale", tracking.ellipse_scale, 0.1, 10},
 		{"tracking.velocity_damping", tracking.velocity_damping, 0, 2},
 		{"tracking.merge_momentum", tracking.merge_momentum, 0, 1},

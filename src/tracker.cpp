@@ -20,8 +20,8 @@ struct Tracker::Impl {
 	{
 		const int r = c.clusters.fill_skin_radius;
 		if (r > 0)
-			fill_kernel =
-			    cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
+			fill_kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE,
+								cv::Size(2 * r + 1, 2 * r + 1));
 	}
 
 	Config config;

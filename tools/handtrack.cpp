@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 
 using namespace handtrack;
 namespace fs = std::filesystem;
@@ -160,20 +161,33 @@ int scenes_eval_command(const std::string &preset, double radius, const std::str
 			for (int h = 0; h < 2; ++h)
 				if (labels[f].hand[h]) {
 					const auto &e = run.positions[f][h];
-					const double d = e ? std::hypot(e->x - labels[f].hand[h]->x,
-									e->y - labels[f].hand[h]->y)
-							   : 1e9;
+					const double d =
+						e ? std::hypot(e->x - labels[f].hand[h]->x,
+							       e->y - labels[f].hand[h]->y)
+						  : std::numeric_limits<double>::infinity();
 					worst[h] = std::max(worst[h], d);
 				}
 		progress.done();
-		std::printf("%-14s %6d %8.3f (%3d) %8.3f (%3d) %9.1f %9.1f %6d\n",
-			    scene.name.c_str(), s.frames, s.hands[0].lambda(), s.hands[0].evaluated,
-			    s.hands[1].lambda(), s.hands[1].evaluated, worst[0], worst[1], s.swaps);
+		// A hand visible in some frame with no estimate there has no finite worst error.
+		auto px = [](double v) {
+			char b[16];
+			std::snprintf(b, sizeof b, std::isfinite(v) ? "%.1f" : "no est", v);
+			return std::string(b);
+		};
+		auto px_json = [](double v) {
+			return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+		};
+		std::printf("%-14s %6d %8.3f (%3d) %8.3f (%3d) %9s %9s %6d\n", scene.name.c_str(),
+			    s.frames, s.hands[0].lambda(), s.hands[0].evaluated,
+			    s.hands[1].lambda(), s.hands[1].evaluated, px(worst[0]).c_str(),
+			    px(worst[1]).c_str(), s.swaps);
 		j.push_back(
 			{{"name", scene.name},
 			 {"frames", s.frames},
-			 {"right", {{"lambda", s.hands[0].lambda()}, {"max_error_px", worst[0]}}},
-			 {"left", {{"lambda", s.hands[1].lambda()}, {"max_error_px", worst[1]}}},
+			 {"right",
+			  {{"lambda", s.hands[0].lambda()}, {"max_error_px", px_json(worst[0])}}},
+			 {"left",
+			  {{"lambda", s.hands[1].lambda()}, {"max_error_px", px_json(worst[1])}}},
 			 {"swaps", s.swaps}});
 	}
 	if (!json_path.empty()) {
