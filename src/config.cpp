@@ -29,7 +29,7 @@ Config Config::defaults()
 	c.face.detect_width = 320;
 	c.face.detect_interval = 1;
 	c.face.min_size_fraction = 0.08;
-	c.face.hold_frames = 1 << 30;
+	c.face.hold_frames = 10;
 	c.face.max_jump_widths = 0.75;
 	c.face.max_centre_height = 0.5;
 
