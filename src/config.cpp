@@ -38,7 +38,7 @@ Config Config::defaults()
 	c.skin.sample_radius_fraction = 0.3;
 	c.skin.histogram_blur_sigma = 1.0;
 	c.skin.threshold = 80;
-	c.skin.model_update_rate = 0.3;
+	c.skin.model_update_rate = 0.15;
 	c.skin.background_ratio = true;
 	c.skin.ratio_prior = 0.0005;
 
