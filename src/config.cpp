@@ -59,6 +59,7 @@ Config Config::defaults()
 	c.tracking.init_split_midline_widths = 0.5;
 	c.tracking.hand_end_of_arm = true;
 	c.tracking.hand_length = 0.8;
+	c.tracking.hand_end_min_lengths = 1.1;
 	c.tracking.init = TrackingConfig::Init::FaceSides;
 	c.tracking.ellipse_scale = 2.0;
 	c.tracking.lost_after_frames = 1;
@@ -287,6 +288,8 @@ const std::vector<Field> &fields()
 		v.push_back(
 			make_field(tr, "hand_end_of_arm", &Config::tracking, &T::hand_end_of_arm));
 		v.push_back(make_field(tr, "hand_length", &Config::tracking, &T::hand_length));
+		v.push_back(make_field(tr, "hand_end_min_lengths", &Config::tracking,
+				       &T::hand_end_min_lengths));
 		v.push_back(make_field(tr, "hand_end_motion_pixels", &Config::tracking,
 				       &T::hand_end_motion_pixels));
 		v.push_back(make_field(tr, "hand_end_motion_ratio", &Config::tracking,
@@ -396,6 +399,7 @@ bool Config::validate(std::string *error) const
 		{"tracking.repair_fraction", tracking.repair_fraction, 0, 1e9},
 		{"tracking.lost_after_frames", double(tracking.lost_after_frames), 1, 1e6},
 		{"tracking.hand_length", tracking.hand_length, 0.1, 10},
+		{"tracking.hand_end_min_lengths", tracking.hand_end_min_lengths, 0.5, 10},
 		{"tracking.hand_end_motion_pixels", double(tracking.hand_end_motion_pixels), 0,
 		 1e7},
 		{"tracking.hand_end_motion_ratio", tracking.hand_end_motion_ratio, 1, 1e3},

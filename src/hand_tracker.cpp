@@ -213,7 +213,7 @@ bool HandTracker::hand_end(int i, const Cluster &c, const cv::Mat &labels, const
 	const double sigma = all.alpha / config_.ellipse_scale;
 	const double length = std::sqrt(12.0) * sigma; // of a uniform bar with this variance
 	const double hand = config_.hand_length * face.box.height;
-	if (length <= 1.2 * hand)
+	if (length <= config_.hand_end_min_lengths * hand)
 		return false;
 	// A cluster that has swallowed the face has the face at its upper end.
 	const cv::Point face_centre(int(face.face.cx), int(face.face.cy));

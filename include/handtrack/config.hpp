@@ -103,6 +103,8 @@ struct TrackingConfig {
 	// midline of a flat one.
 	bool hand_end_of_arm = false;
 	double hand_length = 1.0; // a hand's length, in face-box heights
+	// Only pixel sets longer than this many hand lengths are cropped.
+	double hand_end_min_lengths = 1.2;
 	// The distal end is the end that moves, when one end has at least this
 	// many moving pixels and this many times the other's.
 	int hand_end_motion_pixels = 20;
