@@ -1,0 +1,341 @@
+#include "handtrack/protocol.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <fstream>
+#include <numbers>
+#include <string>
+#include <utility>
+#include <vector>
+
+using handtrack::FrameResult;
+using handtrack::HandState;
+using handtrack::ReportContext;
+using handtrack::Request;
+using handtrack::Side;
+using nlohmann::json;
+
+namespace
+{
+
+ReportContext context()
+{
+	ReportContext c;
+	c.seq = 7;
+	c.t_capture_ns = 1000000000;
+	c.t_publish_ns = 1002500000;
+	c.mode = "T";
+	c.dropped = 3;
+	return c;
+}
+
+// Right hand tracked and rounded on every field, left never seen, a face to be relative to.
+FrameResult frame_with_face()
+{
+	FrameResult r;
+	r.frame = 42;
+	auto &right = r.hand(Side::Right);
+	right.state = HandState::Tracked;
+	right.has_position = true;
+	right.ellipse = {100.04, 50.02, 20.0, 10.0, std::numbers::pi / 6.0};
+	right.confidence = 0.87654;
+	right.pixels = 500;
+	r.face = cv::Rect(80, 0, 40, 40);
+	return r;
+}
+
+// Both hands positioned, the left one held while lost, and no face.
+FrameResult frame_without_face()
+{
+	FrameResult r;
+	r.frame = 43;
+	auto &right = r.hand(Side::Right);
+	right.state = HandState::Occluded;
+	right.has_position = true;
+	right.ellipse = {120.0, 80.0, 18.0, 9.0, 2.0 * std::numbers::pi / 3.0};
+	right.confidence = 0.5;
+	auto &left = r.hand(Side::Left);
+	left.state = HandState::Lost;
+	left.has_position = true;
+	left.ellipse = {250.26, 119.94, 15.04, 8.96, -std::numbers::pi / 4.0};
+	left.confidence = 0.0004;
+	return r;
+}
+
+std::string hand_line(const handtrack::HandEstimate &h, std::optional<cv::Rect> face)
+{
+	FrameResult r;
+	r.hand(Side::Right) = h;
+	r.face = face;
+	return nlohmann::ordered_json::parse(handtrack::hands_report(r, context()))["right"].dump();
+}
+
+handtrack::HandEstimate tracked_at(double cx, double cy, double theta)
+{
+	handtrack::HandEstimate h;
+	h.state = HandState::Tracked;
+	h.has_position = true;
+	h.ellipse = {cx, cy, 10.0, 5.0, theta};
+	h.confidence = 1.0;
+	return h;
+}
+
+} // namespace
+
+TEST(ProtocolTest, VersionMessage)
+{
+	EXPECT_EQ(
+		handtrack::version_message("0.1.0"),
+		"{\"class\":\"VERSION\",\"release\":\"0.1.0\",\"proto_major\":1,\"proto_minor\":0}"
+		"\n");
+}
+
+TEST(ProtocolTest, HandsReportWithFace)
+{
+	// x 100.04 -> 100.0, y 50.02 -> 50.0, pi/6 -> 30 degrees, 0.87654 -> 0.877; the face
+	// centre is (100, 20), so rel = ((100.0 - 100) / 40, (50.0 - 20) / 40) = (0.0, 0.75).
+	EXPECT_EQ(handtrack::hands_report(frame_with_face(), context()),
+		  "{\"class\":\"HANDS\",\"seq\":7,\"frame\":42,\"t_capture_ns\":1000000000,"
+		  "\"t_publish_ns\":1002500000,\"mode\":\"T\",\"dropped\":3,"
+		  "\"right\":{\"x\":100.0,\"y\":50.0,\"major\":20.0,\"minor\":10.0,\"angle\":30.0,"
+		  "\"state\":\"tracked\",\"confidence\":0.877,\"rel\":{\"x\":0.0,\"y\":0.75}},"
+		  "\"left\":{\"state\":\"lost\"},"
+		  "\"face\":{\"x\":80,\"y\":0,\"w\":40,\"h\":40}}\n");
+}
+
+TEST(ProtocolTest, HandsReportWithoutFace)
+{
+	// 120 degrees is the same ellipse as -60; the held left hand keeps its last ellipse:
+	// 250.26 -> 250.3, 119.94 -> 119.9, 15.04 -> 15.0, 8.96 -> 9.0, -pi/4 -> -45, 0.0004 ->
+	// 0.0.
+	EXPECT_EQ(handtrack::hands_report(frame_without_face(), context()),
+		  "{\"class\":\"HANDS\",\"seq\":7,\"frame\":43,\"t_capture_ns\":1000000000,"
+		  "\"t_publish_ns\":1002500000,\"mode\":\"T\",\"dropped\":3,"
+		  "\"right\":{\"x\":120.0,\"y\":80.0,\"major\":18.0,\"minor\":9.0,\"angle\":-60.0,"
+		  "\"state\":\"occluded\",\"confidence\":0.5},"
+		  "\"left\":{\"x\":250.3,\"y\":119.9,\"major\":15.0,\"minor\":9.0,\"angle\":-45.0,"
+		  "\"state\":\"lost\",\"confidence\":0.0}}\n");
+}
+
+TEST(ProtocolTest, RelIsOffsetFromFaceCentreOverFaceWidth)
+{
+	// Face centre (100, 20), width 40; a face twice as tall must not change rel.y.
+	EXPECT_EQ(hand_line(tracked_at(70.0, 40.0, 0.0), cv::Rect(80, 0, 40, 40)),
+		  "{\"x\":70.0,\"y\":40.0,\"major\":10.0,\"minor\":5.0,\"angle\":0.0,"
+		  "\"state\":\"tracked\",\"confidence\":1.0,\"rel\":{\"x\":-0.75,\"y\":0.5}}");
+	EXPECT_EQ(hand_line(tracked_at(70.0, 60.0, 0.0), cv::Rect(80, 0, 40, 80)),
+		  "{\"x\":70.0,\"y\":60.0,\"major\":10.0,\"minor\":5.0,\"angle\":0.0,"
+		  "\"state\":\"tracked\",\"confidence\":1.0,\"rel\":{\"x\":-0.75,\"y\":0.5}}");
+}
+
+TEST(ProtocolTest, AngleRangeAndNoNegativeZero)
+{
+	// Both ends of the half turn are one orientation, reported as +90.
+	EXPECT_EQ(hand_line(tracked_at(10.0, 10.0, std::numbers::pi / 2.0), std::nullopt),
+		  hand_line(tracked_at(10.0, 10.0, -std::numbers::pi / 2.0), std::nullopt));
+	EXPECT_NE(hand_line(tracked_at(10.0, 10.0, -std::numbers::pi / 2.0), std::nullopt)
+			  .find("\"angle\":90.0"),
+		  std::string::npos);
+	// -0.04 px and a tiny negative angle round to zero, which must not print as "-0.0".
+	const std::string line = hand_line(tracked_at(-0.04, -0.01, -1e-4), std::nullopt);
+	EXPECT_EQ(line, "{\"x\":0.0,\"y\":0.0,\"major\":10.0,\"minor\":5.0,\"angle\":0.0,"
+			"\"state\":\"tracked\",\"confidence\":1.0}");
+}
+
+TEST(ProtocolTest, StatusMessage)
+{
+	handtrack::StatusInfo s;
+	s.source = "/dev/video0";
+	s.mode = "T";
+	s.fps = 29.97;
+	s.frames = 1000;
+	s.drops = 2;
+	s.clients = 3;
+	s.slow_clients_dropped = 1;
+	s.uptime_s = 33.3666;
+	EXPECT_EQ(handtrack::status_message(s),
+		  "{\"class\":\"STATUS\",\"source\":\"/dev/video0\",\"mode\":\"T\",\"fps\":29.97,"
+		  "\"frames\":1000,\"drops\":2,\"clients\":3,\"slow_clients_dropped\":1,"
+		  "\"uptime_s\":33.367}\n");
+}
+
+TEST(ProtocolTest, ErrorMessageEscapesAndSurvivesInvalidUtf8)
+{
+	EXPECT_EQ(handtrack::error_message("unknown request class \"FOO\""),
+		  "{\"class\":\"ERROR\",\"message\":\"unknown request class \\\"FOO\\\"\"}\n");
+	// A client's bytes echoed back in an error must not make the encoder throw.
+	EXPECT_EQ(handtrack::error_message("bad \xff"),
+		  "{\"class\":\"ERROR\",\"message\":\"bad \xEF\xBF\xBD\"}\n");
+}
+
+TEST(ProtocolTest, ParsesEveryValidRequest)
+{
+	const std::vector<std::pair<std::string, Request>> cases = {
+		{"?WATCH={\"enable\":true}", {Request::Kind::Watch, true}},
+		{"?WATCH={\"enable\":false}", {Request::Kind::Watch, false}},
+		{"?WATCH={\"enable\":true}\r", {Request::Kind::Watch, true}},
+		{"?POLL;", {Request::Kind::Poll, false}},
+		{"?STATUS;", {Request::Kind::Status, false}},
+		{"?VERSION;\r", {Request::Kind::Version, false}},
+	};
+	for (const auto &[line, want] : cases) {
+		Request got{Request::Kind::Status, !want.enable};
+		std::string error;
+		EXPECT_TRUE(handtrack::parse_request(line, got, error)) << line << ": " << error;
+		EXPECT_EQ(got.kind, want.kind) << line;
+		EXPECT_EQ(got.enable, want.enable) << line;
+	}
+}
+
+TEST(ProtocolTest, AcceptsARequestOfExactlyTheLimit)
+{
+	std::string line = "?WATCH={\"enable\":true";
+	line += std::string(handtrack::kMaxRequestBytes - line.size() - 1, ' ') + "}";
+	ASSERT_EQ(line.size(), 1024u);
+	Request got;
+	std::string error;
+	EXPECT_TRUE(handtrack::parse_request(line, got, error)) << error;
+	EXPECT_TRUE(got.enable);
+}
+
+TEST(ProtocolTest, RejectsEachMalformedRequestWithItsReason)
+{
+	const std::string usage = "?WATCH needs a JSON object: ?WATCH={\"enable\":true}";
+	const std::vector<std::pair<std::string, std::string>> cases = {
+		{"", "empty request"},
+		{"\r", "empty request"},
+		// Not valid in any way: the length alone must decide, before any parsing.
+		{std::string(1025, 'x'), "request longer than 1024 bytes"},
+		{"?WATCH={\"enable\":true" + std::string(1003, ' ') + "}",
+		 "request longer than 1024 bytes"},
+		{"POLL;", "request must start with '?'"},
+		{"{\"class\":\"POLL\"}", "request must start with '?'"},
+		{"?", "missing request class after '?'"},
+		{"?FOO;", "unknown request class \"FOO\""},
+		{"?poll;", "unknown request class \"poll\""},
+		{"?WATCH={enable:true}", "invalid JSON in ?WATCH"},
+		{"?WATCH={\"enable\":true", "invalid JSON in ?WATCH"},
+		{"?WATCH={\"enable\":true}x", "invalid JSON in ?WATCH"},
+		{"?WATCH", usage},
+		{"?WATCH;", usage},
+		{"?WATCH=", usage},
+		{"?WATCH=true", usage},
+		{"?WATCH=[{\"enable\":true}]", usage},
+		{"?WATCH={}", "?WATCH needs \"enable\""},
+		{"?WATCH={\"enable\":1}", "?WATCH \"enable\" must be true or false"},
+		{"?WATCH={\"enable\":\"true\"}", "?WATCH \"enable\" must be true or false"},
+		{"?WATCH={\"enable\":true,\"json\":true,\"raw\":1}",
+		 "unknown key(s) in ?WATCH: \"json\", \"raw\""},
+		{"?POLL", "expected ?POLL; (no arguments)"},
+		{"?POLL;;", "expected ?POLL; (no arguments)"},
+		{"?STATUS={}", "expected ?STATUS; (no arguments)"},
+		{"?VERSION; ", "expected ?VERSION; (no arguments)"},
+	};
+	for (const auto &[line, want] : cases) {
+		Request got{Request::Kind::Version, true};
+		std::string error;
+		EXPECT_FALSE(handtrack::parse_request(line, got, error)) << line;
+		EXPECT_EQ(error, want) << line.substr(0, 80);
+		EXPECT_EQ(got.kind, Request::Kind::Version) << "out changed for " << line;
+		EXPECT_TRUE(got.enable) << "out changed for " << line;
+	}
+}
+
+// A light check against docs/protocol.schema.json without a schema library: the message's
+// class is one of the oneOf branches, its keys are within the branch's properties and cover its
+// required list, and nested objects stay within their own definitions.
+class ProtocolSchemaTest : public ::testing::Test
+{
+protected:
+	static void SetUpTestSuite()
+	{
+		std::ifstream in(HANDTRACK_SOURCE_DIR "/docs/protocol.schema.json");
+		ASSERT_TRUE(in) << "cannot open docs/protocol.schema.json";
+		schema_ = json::parse(in);
+	}
+
+	static const json &resolve(const json &node)
+	{
+		static const std::string prefix = "#/$defs/";
+		if (!node.contains("$ref"))
+			return node;
+		const std::string ref = node["$ref"];
+		EXPECT_EQ(ref.rfind(prefix, 0), 0u) << ref;
+		return resolve(schema_["$defs"][ref.substr(prefix.size())]);
+	}
+
+	static void expect_keys_within(const json &object, const json &def,
+				       const std::string &where)
+	{
+		ASSERT_TRUE(object.is_object()) << where;
+		const json &properties = def["properties"];
+		for (const auto &[key, value] : object.items()) {
+			if (!properties.contains(key)) {
+				ADD_FAILURE() << where << " has extra " << key;
+				continue;
+			}
+			const json &sub = resolve(properties[key]);
+			if (sub.contains("properties"))
+				expect_keys_within(value, sub, where + "." + key);
+			if (sub.contains("enum")) {
+				const json &allowed = sub["enum"];
+				EXPECT_NE(std::find(allowed.begin(), allowed.end(), value),
+					  allowed.end())
+					<< where << "." << key << " = " << value;
+			}
+		}
+		for (const auto &key : def.value("required", json::array()))
+			EXPECT_TRUE(object.contains(key)) << where << " lacks " << key;
+		// A named copy: items() of the temporary value() would dangle in the loop.
+		const json dependent = def.value("dependentRequired", json::object());
+		for (const auto &[key, needs] : dependent.items()) {
+			if (!object.contains(key))
+				continue;
+			for (const auto &need : needs)
+				EXPECT_TRUE(object.contains(need)) << where << " lacks " << need;
+		}
+	}
+
+	static void expect_conforms(const std::string &line)
+	{
+		ASSERT_FALSE(line.empty());
+		EXPECT_EQ(line.back(), '\n');
+		EXPECT_EQ(std::count(line.begin(), line.end(), '\n'), 1) << line;
+		const json message = json::parse(line);
+		const json *branch = nullptr;
+		for (const auto &candidate : schema_["oneOf"]) {
+			const json &def = resolve(candidate);
+			if (def["properties"]["class"]["const"] == message["class"])
+				branch = &def;
+		}
+		ASSERT_NE(branch, nullptr) << "class not in the schema: " << line;
+		expect_keys_within(message, *branch, message["class"].get<std::string>());
+	}
+
+	static json schema_;
+};
+
+json ProtocolSchemaTest::schema_;
+
+TEST_F(ProtocolSchemaTest, SchemaHasTheFourClassesAndAClosedHand)
+{
+	std::vector<std::string> classes;
+	for (const auto &candidate : schema_["oneOf"])
+		classes.push_back(resolve(candidate)["properties"]["class"]["const"]);
+	EXPECT_EQ(classes, (std::vector<std::string>{"VERSION", "HANDS", "STATUS", "ERROR"}));
+	const json &hand = schema_["$defs"]["hand"];
+	EXPECT_EQ(hand["additionalProperties"], false);
+	EXPECT_EQ(hand["properties"]["state"]["enum"], (json{"tracked", "occluded", "lost"}));
+}
+
+TEST_F(ProtocolSchemaTest, EveryMessageConforms)
+{
+	expect_conforms(handtrack::version_message("0.1.0"));
+	expect_conforms(handtrack::hands_report(frame_with_face(), context()));
+	expect_conforms(handtrack::hands_report(frame_without_face(), context()));
+	expect_conforms(handtrack::hands_report(FrameResult{}, context()));
+	expect_conforms(handtrack::status_message(handtrack::StatusInfo{}));
+	expect_conforms(handtrack::error_message("empty request"));
+}
