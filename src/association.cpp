@@ -82,4 +82,12 @@ void associate(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 	}
 }
 
+void unclaimed_clusters(const Association &a, std::vector<int> &out)
+{
+	out.clear();
+	for (size_t ci = 0; ci < a.supported.size(); ++ci)
+		if (!a.supported[ci] && int(ci) != a.cluster[0] && int(ci) != a.cluster[1])
+			out.push_back(int(ci));
+}
+
 } // namespace handtrack

@@ -199,10 +199,7 @@ struct Tracker::Impl {
 				hands.initialise(init_labels, init_found, candidates, bgr.size(),
 						 zp, &moving);
 			} else {
-				for (size_t ci = 0; ci < found.size(); ++ci)
-					if (!assoc.supported[ci] && int(ci) != assoc.cluster[0] &&
-					    int(ci) != assoc.cluster[1])
-						candidates.push_back(int(ci));
+				unclaimed_clusters(assoc, candidates);
 				hands.initialise(dbg.labels, found, candidates, bgr.size(), zp);
 			}
 		}

@@ -247,3 +247,18 @@ TEST(AssociationTest, TwoHypothesesEachTakeTheirLargerShare)
 	// L's: columns 33..50, sum x = 10 x (33 + ... + 50) = 10 x 747 = 7470.
 	EXPECT_DOUBLE_EQ(out.assigned[1].sx, 7470.0);
 }
+
+// Four clusters: 0 taken by RIGHT, 2 supported (pixels inside LEFT's ellipse)
+// but taken by nobody else, 1 and 3 unsupported. Only 1 and 3 are unclaimed.
+TEST(AssociationTest, UnclaimedClustersAreUnsupportedAndUntaken)
+{
+	handtrack::Association a;
+	a.supported = {1, 0, 1, 0};
+	a.cluster = {0, -1};
+	std::vector<int> out{7, 7};
+	handtrack::unclaimed_clusters(a, out);
+	EXPECT_EQ(out, (std::vector<int>{1, 3}));
+	a.cluster = {0, 3}; // an unsupported cluster a hand still holds is not free
+	handtrack::unclaimed_clusters(a, out);
+	EXPECT_EQ(out, (std::vector<int>{1}));
+}

@@ -61,10 +61,7 @@ struct Harness {
 		tracker.update(labels, clusters, assoc, predicted, nullptr);
 		if (tracker.wants_hand()) {
 			std::vector<int> candidates;
-			for (size_t ci = 0; ci < clusters.size(); ++ci)
-				if (!assoc.supported[ci] && int(ci) != assoc.cluster[0] &&
-				    int(ci) != assoc.cluster[1])
-					candidates.push_back(int(ci));
+			handtrack::unclaimed_clusters(assoc, candidates);
 			tracker.initialise(labels, clusters, candidates, kFrame, nullptr);
 		}
 		result = FrameResult{};

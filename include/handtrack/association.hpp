@@ -29,6 +29,10 @@ struct Association {
 	std::array<std::vector<int>, 2> shared;
 };
 
+// The clusters that support no hypothesis and that no hypothesis took: the
+// candidates the thesis' rule starts a missing hand from.
+void unclaimed_clusters(const Association &a, std::vector<int> &out);
+
 // hypotheses[h] empty = that hand has no hypothesis this frame.
 void associate(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 	       const std::array<std::optional<Ellipse>, 2> &hypotheses, Association &out);
