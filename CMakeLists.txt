@@ -37,6 +37,10 @@ set_target_properties(handtrack-tool PROPERTIES OUTPUT_NAME handtrack)
 target_include_directories(handtrack-tool PRIVATE platform)
 target_link_libraries(handtrack-tool PRIVATE handtrack CLI11::CLI11)
 
+add_executable(handtrackd tools/handtrackd.cpp)
+target_include_directories(handtrackd PRIVATE platform)
+target_link_libraries(handtrackd PRIVATE handtrack CLI11::CLI11)
+
 if(HANDTRACK_TESTS)
 	enable_testing()
 	find_package(GTest REQUIRED)
@@ -46,7 +50,9 @@ if(HANDTRACK_TESTS)
 	target_link_libraries(handtrack_tests PRIVATE handtrack GTest::gtest GTest::gtest_main)
 	target_compile_definitions(handtrack_tests PRIVATE
 		HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-		HANDTRACK_TOOL="$<TARGET_FILE:handtrack-tool>")
+		HANDTRACK_TOOL="$<TARGET_FILE:handtrack-tool>"
+		HANDTRACKD="$<TARGET_FILE:handtrackd>")
+	add_dependencies(handtrack_tests handtrack-tool handtrackd)
 	include(GoogleTest)
 	gtest_discover_tests(handtrack_tests DISCOVERY_TIMEOUT 60)
 endif()

@@ -189,6 +189,14 @@ FrameRing::Slot *FrameRing::begin_write()
 	}
 }
 
+bool FrameRing::writable() const
+{
+	if (writing_ >= 0)
+		return true;
+	const unsigned all = (1u << slot_count_) - 1;
+	return (all & ~named_slots(state_.load(std::memory_order_acquire))) != 0;
+}
+
 void FrameRing::end_write()
 {
 	if (writing_ < 0)

@@ -50,6 +50,10 @@ public:
 	// twice without end_write); end_write publishes it (no-op without begin_write).
 	Slot *begin_write();
 	void end_write();
+	// Producer thread only: whether begin_write would find a free slot instead of dropping the
+	// oldest frame. A source that can wait (a recording) polls this to lose nothing; a camera
+	// never does.
+	bool writable() const;
 
 	// Consumer thread only. begin_read returns the oldest published frame, or nullptr if none;
 	// the slot stays the consumer's, and is never written, until end_read (called twice it

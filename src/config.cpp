@@ -81,6 +81,29 @@ bool Config::from_preset_name(std::string_view name, Config &out, std::string *e
 	return false;
 }
 
+bool Config::from_preset_and_overrides(std::string_view preset,
+				       const std::vector<std::string> &overrides, Config &out,
+				       std::string *error)
+{
+	Config config;
+	if (!from_preset_name(preset, config, error))
+		return false;
+	for (const std::string &kv : overrides) {
+		const auto eq = kv.find('=');
+		if (eq == std::string::npos) {
+			if (error)
+				*error = "--set '" + kv + "': expected KEY=VALUE";
+			return false;
+		}
+		if (!config.set(kv.substr(0, eq), kv.substr(eq + 1), error))
+			return false;
+	}
+	if (!config.validate(error))
+		return false;
+	out = config;
+	return true;
+}
+
 const char *preset_name(Preset p)
 {
 	return p == Preset::Thesis ? "thesis" : "default";

@@ -170,6 +170,27 @@ TEST(FrameRing, FullRingDropsTheOldest)
 	expect_counters(ring, 10, 4, 6, 0);
 }
 
+TEST(FrameRing, WritableSaysWhetherTheNextWriteWouldDrop)
+{
+	// Three slots: writable while a slot is free; full after three unread frames; a held
+	// slot is not free; end_read frees it again.
+	FrameRing ring(3, vga, CV_8UC3);
+	for (std::int64_t s = 0; s < 3; ++s) {
+		EXPECT_TRUE(ring.writable()) << s;
+		publish(ring, s);
+	}
+	EXPECT_FALSE(ring.writable());
+	ASSERT_NE(ring.begin_read(), nullptr); // frame 0 held, 1 and 2 queued
+	EXPECT_FALSE(ring.writable());
+	ring.end_read();
+	EXPECT_TRUE(ring.writable());
+	ring.begin_write(); // the producer's own slot counts as writable
+	EXPECT_TRUE(ring.writable());
+	ring.end_write();
+	EXPECT_FALSE(ring.writable());
+	expect_counters(ring, 4, 1, 0, 3);
+}
+
 TEST(FrameRing, HeldSlotIsNeverOverwritten)
 {
 	// Three slots. Frames 0-2 fill them; the consumer takes 0 and keeps it. Frame 3 finds no

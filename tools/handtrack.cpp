@@ -31,23 +31,10 @@ int fail(const std::string &message)
 	return 1;
 }
 
-// The preset, then each --set KEY=VALUE over it.
 bool make_config(const std::string &preset, const std::vector<std::string> &sets, Config &config,
 		 std::string *error)
 {
-	if (!Config::from_preset_name(preset, config, error))
-		return false;
-	for (const std::string &kv : sets) {
-		const auto eq = kv.find('=');
-		if (eq == std::string::npos) {
-			if (error)
-				*error = "--set '" + kv + "': expected KEY=VALUE";
-			return false;
-		}
-		if (!config.set(kv.substr(0, eq), kv.substr(eq + 1), error))
-			return false;
-	}
-	return config.validate(error);
+	return Config::from_preset_and_overrides(preset, sets, config, error);
 }
 
 std::vector<std::string> g_sets;

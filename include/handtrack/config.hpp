@@ -158,6 +158,11 @@ struct Config {
 	static Config defaults();
 	// "thesis" or "default"; false (and *error set) for anything else.
 	static bool from_preset_name(std::string_view name, Config &out, std::string *error);
+	// The named preset, then each "KEY=VALUE" of overrides over it, then validate: how the
+	// tools build their configuration from --preset and --set.
+	static bool from_preset_and_overrides(std::string_view preset,
+					      const std::vector<std::string> &overrides,
+					      Config &out, std::string *error);
 
 	// Sets one parameter by its dotted name ("skin.threshold", "face.detect_width",
 	// "background.require"). False with *error naming the key, the value and

@@ -22,12 +22,19 @@ struct FrameInfo {
 	std::optional<SceneTruth> truth; // exact ground truth, synthetic sources only
 };
 
+// The daemon's capture thread calls read in a loop and pushes each frame into its ring, so a
+// camera source (issue 7) blocks in read until the device has a frame and stamps it with the
+// device's own time. read writes into bgr's existing buffer when size and type already match
+// (the ring's preallocated slots), so a steady stream allocates nothing.
 class FrameSource
 {
 public:
 	virtual ~FrameSource() = default;
 	// Fills bgr (CV_8UC3) and info; false at the end of the stream.
 	virtual bool read(cv::Mat &bgr, FrameInfo &info) = 0;
+	// Whether the stream can be held up without losing frames: true for recordings and
+	// generators, false for a camera, whose frames are lost if not taken in time.
+	virtual bool can_wait() const { return true; }
 	virtual std::string describe() const = 0;
 	virtual double fps() const = 0;
 	virtual cv::Size size() const = 0;

@@ -1,0 +1,125 @@
+#include "capture_thread.hpp"
+
+#include <chrono>
+
+namespace handtrack
+{
+
+namespace
+{
+
+using Clock = std::chrono::steady_clock;
+
+std::int64_t to_ns(Clock::time_point t)
+{
+	return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+
+} // namespace
+
+CaptureThread::CaptureThread(std::unique_ptr<FrameSource> source, FrameRing &ring,
+			     const CaptureOptions &options, Reopen reopen)
+	: source_(std::move(source)), ring_(ring), options_(options), reopen_(std::move(reopen)),
+	  size_(source_->size())
+{
+	if (!source_->can_wait())
+		options_.wait_for_tracker = false;
+}
+
+CaptureThread::~CaptureThread()
+{
+	request_stop();
+	join();
+}
+
+void CaptureThread::start()
+{
+	thread_ = std::thread([this] { loop(); });
+}
+
+void CaptureThread::request_stop()
+{
+	{
+		std::lock_guard<std::mutex> lock(mutex_);
+		stop_ = true;
+	}
+	stop_flag_.store(true, std::memory_order_relaxed);
+	wake_.notify_all();
+}
+
+void CaptureThread::join()
+{
+	if (thread_.joinable())
+		thread_.join();
+}
+
+std::string CaptureThread::error() const
+{
+	return finished() ? error_ : std::string();
+}
+
+bool CaptureThread::sleep_until(Clock::time_point t)
+{
+	std::unique_lock<std::mutex> lock(mutex_);
+	return !wake_.wait_until(lock, t, [this] { return stop_; });
+}
+
+void CaptureThread::loop()
+{
+	const double fps = source_->fps() > 0.0 ? source_->fps() : 30.0;
+	const auto period = std::chrono::duration_cast<Clock::duration>(
+		std::chrono::duration<double>(1.0 / fps));
+	Clock::time_point due = Clock::now();
+	std::int64_t sequence = 0;
+	FrameInfo info;
+
+	while (!stop_flag_.load(std::memory_order_relaxed)) {
+		if (options_.max_frames >= 0 && sequence >= options_.max_frames)
+			break;
+		if (options_.wait_for_tracker) {
+			// Polling is enough here: only recordings wait, and a millisecond of delay
+			// per full ring costs them nothing but time.
+			while (!ring_.writable() && !stop_flag_.load(std::memory_order_relaxed))
+				std::this_thread::sleep_for(std::chrono::microseconds(200));
+		}
+		FrameRing::Slot *slot = ring_.begin_write();
+		if (!source_->read(slot->image, info)) {
+			if (!options_.loop || !reopen_)
+				break;
+			std::string why;
+			source_ = reopen_(&why);
+			if (!source_) {
+				error_ = "cannot reopen the source to loop: " + why;
+				break;
+			}
+			continue;
+		}
+		if (slot->image.size() != size_ || slot->image.type() != CV_8UC3) {
+			// The source gave another buffer; give the slot back its own shape so
+			// the next read fills it again, and skip this frame.
+			bad_frames_.fetch_add(1, std::memory_order_relaxed);
+			slot->image.create(size_, CV_8UC3);
+			continue;
+		}
+		if (options_.paced) {
+			const auto now = Clock::now();
+			if (due > now) {
+				if (!sleep_until(due))
+					break;
+			} else if (now - due > period) {
+				due = now; // far behind: start a new schedule instead of a burst
+			}
+			due += period;
+		}
+		slot->sequence = sequence++;
+		// A camera stamps its frames when they are exposed; a recording's frame is
+		// "captured" when it is handed on, after its pacing.
+		slot->timestamp_ns =
+			source_->can_wait() ? to_ns(Clock::now()) : info.timestamp_ns;
+		ring_.end_write();
+		captured_.fetch_add(1, std::memory_order_relaxed);
+	}
+	finished_.store(true, std::memory_order_release);
+}
+
+} // namespace handtrack

@@ -1,0 +1,85 @@
+// The daemon's capture thread: reads its FrameSource straight into the ring's preallocated
+// slots and publishes each frame, stamped with a sequence number and the source's capture time.
+//
+// Inputs: a FrameSource. Outputs: frames in the FrameRing, the thread's one producer. State: the
+// source, the pacing schedule, counters. Cost: one source read per frame; never waits for the
+// tracker (latest-frame policy), except with wait_for_tracker on a source that can wait.
+#pragma once
+
+#include "handtrack/source.hpp"
+
+#include "frame_ring.hpp"
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+namespace handtrack
+{
+
+struct CaptureOptions {
+	// Hold each frame until its time at the source's frame rate, as a camera would deliver
+	// it; false reads as fast as the source goes.
+	bool paced = true;
+	// Wait for a free slot instead of dropping the oldest frame. Only for sources that can
+	// wait (recordings, the synthetic scenes): a camera's frames would be lost anyway.
+	bool wait_for_tracker = false;
+	// Stop after this many frames; -1 for no limit.
+	std::int64_t max_frames = -1;
+	// At the end of the stream, reopen the source and go on (sequence numbers keep growing).
+	bool loop = false;
+};
+
+class CaptureThread
+{
+public:
+	using Reopen = std::function<std::unique_ptr<FrameSource>(std::string *error)>;
+
+	// reopen is used for loop; it may be empty otherwise.
+	CaptureThread(std::unique_ptr<FrameSource> source, FrameRing &ring,
+		      const CaptureOptions &options, Reopen reopen);
+	~CaptureThread();
+	CaptureThread(const CaptureThread &) = delete;
+	CaptureThread &operator=(const CaptureThread &) = delete;
+
+	void start();
+	// Any thread: ends the loop after the current read (a pacing sleep ends at once).
+	void request_stop();
+	void join();
+
+	// Any thread. finished() turns true once the thread will publish nothing more.
+	bool finished() const { return finished_.load(std::memory_order_acquire); }
+	std::int64_t captured() const { return captured_.load(std::memory_order_relaxed); }
+	// Frames the source delivered in the wrong size or type, counted and skipped.
+	std::int64_t bad_frames() const { return bad_frames_.load(std::memory_order_relaxed); }
+	// Why the stream ended early (a reopen that failed), or empty. Valid once finished().
+	std::string error() const;
+
+private:
+	void loop();
+	// Sleeps until t or a stop request; false if stopped.
+	bool sleep_until(std::chrono::steady_clock::time_point t);
+
+	std::unique_ptr<FrameSource> source_;
+	FrameRing &ring_;
+	CaptureOptions options_;
+	Reopen reopen_;
+	cv::Size size_;
+
+	std::thread thread_;
+	std::mutex mutex_;
+	std::condition_variable wake_;
+	bool stop_ = false; // guarded by mutex_
+	std::atomic<bool> stop_flag_{false};
+	std::atomic<bool> finished_{false};
+	std::atomic<std::int64_t> captured_{0};
+	std::atomic<std::int64_t> bad_frames_{0};
+	std::string error_; // written by the thread before finished_ is set
+};
+
+} // namespace handtrack

@@ -1,0 +1,250 @@
+#include "daemon.hpp"
+
+#include "handtrack/protocol.hpp"
+#include "handtrack/source.hpp"
+#include "handtrack/tracker.hpp"
+
+#include "capture_thread.hpp"
+#include "frame_ring.hpp"
+#include "publisher.hpp"
+
+#include <array>
+#include <atomic>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <thread>
+
+#include <pthread.h>
+#include <sys/signalfd.h>
+
+namespace handtrack
+{
+
+namespace
+{
+
+using Clock = std::chrono::steady_clock;
+
+std::int64_t now_ns()
+{
+	return std::chrono::duration_cast<std::chrono::nanoseconds>(
+		       Clock::now().time_since_epoch())
+		.count();
+}
+
+// The tracker thread: takes the oldest waiting frame from the ring, tracks it, and posts the
+// report. It ends once capture has finished and the ring is empty, then tells the publisher.
+class TrackerThread
+{
+public:
+	TrackerThread(Tracker &tracker, FrameRing &ring, const CaptureThread &capture,
+		      Publisher &publisher, std::string mode)
+		: tracker_(tracker), ring_(ring), capture_(capture), publisher_(publisher),
+		  mode_(std::move(mode))
+	{
+	}
+	~TrackerThread() { join(); }
+
+	void start()
+	{
+		thread_ = std::thread([this] { loop(); });
+	}
+	void join()
+	{
+		if (thread_.joinable())
+			thread_.join();
+	}
+
+	std::int64_t frames() const { return frames_.load(std::memory_order_relaxed); }
+	double fps() const { return fps_.load(std::memory_order_relaxed); }
+
+private:
+	void loop()
+	{
+		ReportContext context;
+		context.mode = mode_;
+		for (;;) {
+			const FrameRing::Slot *slot = ring_.begin_read();
+			if (slot == nullptr) {
+				// Checked before the wait: a frame published just before capture
+				// finished is still in the ring, and is taken on the next turn.
+				const bool last = capture_.finished();
+				if (!ring_.wait_read(std::chrono::milliseconds(20)) && last)
+					break;
+				continue;
+			}
+			FrameResult result = tracker_.process(slot->image);
+			result.frame = slot->sequence;
+			context.t_capture_ns = slot->timestamp_ns;
+			ring_.end_read();
+
+			context.dropped = ring_.dropped();
+			context.t_publish_ns = now_ns();
+			publisher_.post(hands_report(result, context));
+			++context.seq;
+			frames_.store(context.seq, std::memory_order_relaxed);
+			update_fps(context.t_publish_ns);
+		}
+		publisher_.finish();
+	}
+
+	// Frames per second over the last window of reports.
+	void update_fps(std::int64_t t)
+	{
+		const std::size_t n = times_.size();
+		const std::int64_t oldest = times_[count_ % n];
+		times_[count_ % n] = t;
+		++count_;
+		const std::size_t span = std::min<std::size_t>(count_, n) - 1;
+		const std::int64_t first = count_ > n ? oldest : times_[0];
+		if (span > 0 && t > first)
+			fps_.store(double(span) * 1e9 / double(t - first), std::memory_order_relaxed);
+	}
+
+	Tracker &tracker_;
+	FrameRing &ring_;
+	const CaptureThread &capture_;
+	Publisher &publisher_;
+	std::string mode_;
+	std::thread thread_;
+	std::atomic<std::int64_t> frames_{0};
+	std::atomic<double> fps_{0.0};
+	std::array<std::int64_t, 30> times_{};
+	std::size_t count_ = 0;
+};
+
+// SIGINT and SIGTERM arrive through a signalfd read by the publisher, so every thread must
+// have them blocked; SIGPIPE is ignored (sends use MSG_NOSIGNAL, but a library might not).
+class SignalBlock
+{
+public:
+	SignalBlock()
+	{
+		sigemptyset(&set_);
+		sigaddset(&set_, SIGINT);
+		sigaddset(&set_, SIGTERM);
+		pthread_sigmask(SIG_BLOCK, &set_, &old_);
+		std::signal(SIGPIPE, SIG_IGN);
+		fd_.reset(::signalfd(-1, &set_, SFD_NONBLOCK | SFD_CLOEXEC));
+	}
+	~SignalBlock() { pthread_sigmask(SIG_SETMASK, &old_, nullptr); }
+	int fd() const { return fd_.get(); }
+
+private:
+	sigset_t set_, old_;
+	UniqueFd fd_;
+};
+
+} // namespace
+
+int run_daemon(const DaemonOptions &options)
+{
+	const auto started = Clock::now();
+	// First of all: a thread started before this (OpenCV's pool, say) would take the signal
+	// with its default action and kill the daemon without cleaning up.
+	SignalBlock signals;
+	if (options.mode != "T") {
+		std::fprintf(stderr,
+			     "handtrackd: --mode %s is not available yet: only T (tracking) is built; "
+			     "DT and DTL come with the detection and learning phases\n",
+			     options.mode.c_str());
+		return kExitUsage;
+	}
+	std::string error;
+	std::unique_ptr<FrameSource> source = open_source(options.source, &error);
+	if (!source) {
+		std::fprintf(stderr, "handtrackd: --source %s: %s\n", options.source.c_str(),
+			     error.c_str());
+		return kExitFailure;
+	}
+	if (options.no_drop && !source->can_wait()) {
+		std::fprintf(stderr, "handtrackd: --no-drop: source %s is live and cannot wait\n",
+			     options.source.c_str());
+		return kExitUsage;
+	}
+	std::unique_ptr<Tracker> tracker = Tracker::create(options.config, &error);
+	if (!tracker) {
+		std::fprintf(stderr, "handtrackd: cannot start the tracker: %s\n", error.c_str());
+		return kExitFailure;
+	}
+
+	PublisherOptions publisher_options;
+	publisher_options.socket_path = options.socket_path;
+	publisher_options.client_buffer_bytes = options.client_buffer_bytes;
+	publisher_options.max_clients = options.max_clients;
+	ListenError listen_error = ListenError::None;
+	std::unique_ptr<Publisher> publisher =
+		Publisher::create(publisher_options, listen_error, &error);
+	if (!publisher) {
+		std::fprintf(stderr, "handtrackd: %s\n", error.c_str());
+		return listen_error == ListenError::InUse ? kExitSocketInUse : kExitFailure;
+	}
+
+	const std::string described = source->describe();
+	const cv::Size size = source->size();
+	const double source_fps = source->fps();
+	FrameRing ring(options.ring_slots, size, CV_8UC3);
+	CaptureOptions capture_options;
+	capture_options.paced = !options.fast;
+	capture_options.wait_for_tracker = options.no_drop;
+	capture_options.max_frames = options.max_frames;
+	capture_options.loop = options.loop;
+	const std::string uri = options.source;
+	CaptureThread capture(std::move(source), ring, capture_options,
+			      [uri](std::string *why) { return open_source(uri, why); });
+	TrackerThread tracking(*tracker, ring, capture, *publisher, options.mode);
+
+	std::fprintf(stderr,
+		     "handtrackd %s: listening on %s; source %s (%dx%d, %.2f fps%s%s%s), mode %s, "
+		     "preset %s\n",
+		     HANDTRACK_VERSION, options.socket_path.c_str(), described.c_str(), size.width,
+		     size.height, source_fps, options.fast ? ", unpaced" : "",
+		     options.no_drop ? ", no drops" : "", options.loop ? ", looping" : "",
+		     options.mode.c_str(), options.preset.c_str());
+	tracking.start();
+	capture.start();
+
+	auto status = [&] {
+		StatusInfo s;
+		s.source = described;
+		s.mode = options.mode;
+		s.fps = tracking.fps();
+		s.frames = tracking.frames();
+		s.drops = ring.dropped();
+		s.uptime_s = std::chrono::duration<double>(Clock::now() - started).count();
+		return s;
+	};
+	bool signalled = false;
+	publisher->run(
+		signals.fd(),
+		[&](int signo) {
+			if (!signalled)
+				std::fprintf(stderr, "handtrackd: %s, stopping\n", strsignal(signo));
+			signalled = true;
+			capture.request_stop();
+		},
+		status);
+
+	capture.request_stop();
+	capture.join();
+	tracking.join();
+	const std::string capture_error = capture.error();
+	std::fprintf(stderr,
+		     "handtrackd: %lld frames captured, %lld tracked, %lld dropped, %lld bad, "
+		     "%lld slow clients dropped\n",
+		     static_cast<long long>(capture.captured()),
+		     static_cast<long long>(tracking.frames()),
+		     static_cast<long long>(ring.dropped()),
+		     static_cast<long long>(capture.bad_frames()),
+		     static_cast<long long>(publisher->slow_clients_dropped()));
+	publisher.reset(); // closes the clients and removes the socket file
+	if (!capture_error.empty()) {
+		std::fprintf(stderr, "handtrackd: %s\n", capture_error.c_str());
+		return kExitFailure;
+	}
+	return kExitOk;
+}
+
+} // namespace handtrack

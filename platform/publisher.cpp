@@ -1,0 +1,263 @@
+#include "publisher.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <sys/signalfd.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+namespace handtrack
+{
+
+namespace
+{
+
+using Clock = std::chrono::steady_clock;
+
+void drain_eventfd(int fd)
+{
+	std::uint64_t count;
+	while (::read(fd, &count, sizeof count) == sizeof count) {
+	}
+}
+
+} // namespace
+
+Publisher::Publisher(const PublisherOptions &options) : options_(options) {}
+
+std::unique_ptr<Publisher> Publisher::create(const PublisherOptions &options, ListenError &kind,
+					     std::string *error)
+{
+	std::unique_ptr<Publisher> p(new Publisher(options));
+	p->listener_ = listen_unix(options.socket_path, kind, error);
+	if (!p->listener_)
+		return nullptr;
+	p->wake_fd_.reset(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
+	if (!p->wake_fd_) {
+		kind = ListenError::System;
+		if (error)
+			*error = std::string("cannot create eventfd: ") + std::strerror(errno);
+		::unlink(options.socket_path.c_str());
+		return nullptr;
+	}
+	p->clients_.reserve(static_cast<std::size_t>(options.max_clients));
+	return p;
+}
+
+Publisher::~Publisher()
+{
+	clients_.clear();
+	if (listener_) {
+		listener_.reset();
+		::unlink(options_.socket_path.c_str());
+	}
+}
+
+void Publisher::post(std::string report)
+{
+	{
+		std::lock_guard<std::mutex> lock(inbox_mutex_);
+		inbox_.push_back(std::move(report));
+	}
+	const std::uint64_t one = 1;
+	(void)::write(wake_fd_.get(), &one, sizeof one);
+}
+
+void Publisher::finish()
+{
+	{
+		std::lock_guard<std::mutex> lock(inbox_mutex_);
+		finished_ = true;
+	}
+	const std::uint64_t one = 1;
+	(void)::write(wake_fd_.get(), &one, sizeof one);
+}
+
+bool Publisher::send(ClientConnection &client, std::string_view text)
+{
+	if (client.fd() < 0)
+		return false;
+	if (!client.queue(text)) {
+		char message[160];
+		std::snprintf(message, sizeof message,
+			      "client too slow: %zu bytes of output waiting, disconnecting",
+			      client.pending());
+		client.send_last(error_message(message));
+		std::fprintf(stderr, "handtrackd: %s (fd %d)\n", message, client.fd());
+		client.watching = false;
+		client = ClientConnection(UniqueFd(), 0);
+		slow_dropped_.fetch_add(1, std::memory_order_relaxed);
+		return false;
+	}
+	if (!client.flush())
+		client = ClientConnection(UniqueFd(), 0);
+	return true;
+}
+
+void Publisher::accept_clients()
+{
+	for (;;) {
+		UniqueFd fd(::accept4(listener_.get(), nullptr, nullptr,
+				      SOCK_NONBLOCK | SOCK_CLOEXEC));
+		if (!fd) {
+			if (errno == EINTR || errno == ECONNABORTED)
+				continue;
+			return; // EAGAIN, or out of descriptors: try again on the next wake
+		}
+		if (clients_.size() >= static_cast<std::size_t>(options_.max_clients)) {
+			const std::string refusal = error_message(
+				"too many clients (" + std::to_string(options_.max_clients) + ")");
+			(void)::send(fd.get(), refusal.data(), refusal.size(),
+				     MSG_NOSIGNAL | MSG_DONTWAIT);
+			continue;
+		}
+		auto client = std::make_unique<ClientConnection>(std::move(fd),
+								 options_.client_buffer_bytes);
+		send(*client, version_message(options_.release));
+		clients_.push_back(std::move(client));
+	}
+}
+
+void Publisher::answer(ClientConnection &client, std::string_view line,
+		       const std::function<StatusInfo()> &status)
+{
+	Request request;
+	std::string error;
+	if (!parse_request(line, request, error)) {
+		send(client, error_message(error));
+		return;
+	}
+	switch (request.kind) {
+	case Request::Kind::Watch:
+		client.watching = request.enable;
+		break;
+	case Request::Kind::Poll:
+		send(client, latest_.empty() ? error_message("no report yet: no frame tracked")
+					     : latest_);
+		break;
+	case Request::Kind::Status: {
+		StatusInfo info = status();
+		info.clients = static_cast<int>(clients_.size());
+		info.slow_clients_dropped = slow_dropped_.load(std::memory_order_relaxed);
+		send(client, status_message(info));
+		break;
+	}
+	case Request::Kind::Version:
+		send(client, version_message(options_.release));
+		break;
+	}
+}
+
+void Publisher::fan_out()
+{
+	for (std::string &report : taken_) {
+		for (auto &client : clients_)
+			if (client->watching)
+				send(*client, report);
+		latest_.swap(report);
+	}
+	taken_.clear();
+}
+
+void Publisher::drop_closed()
+{
+	clients_.erase(std::remove_if(clients_.begin(), clients_.end(),
+				      [](const auto &c) { return c->fd() < 0; }),
+		       clients_.end());
+	client_count_.store(static_cast<int>(clients_.size()), std::memory_order_relaxed);
+}
+
+void Publisher::run(int signal_fd, const std::function<void(int signal)> &on_stop,
+		    const std::function<StatusInfo()> &status)
+{
+	std::vector<pollfd> fds;
+	fds.reserve(clients_.capacity() + 3);
+	bool finished = false;
+	bool stopping = false;
+	Clock::time_point drain_deadline = Clock::time_point::max();
+
+	for (;;) {
+		drop_closed();
+		{
+			std::lock_guard<std::mutex> lock(inbox_mutex_);
+			taken_.swap(inbox_);
+			finished = finished_;
+		}
+		fan_out();
+		drop_closed();
+
+		if (finished) {
+			const auto limit = stopping ? options_.signal_drain_timeout
+						    : options_.drain_timeout;
+			drain_deadline = std::min(drain_deadline, Clock::now() + limit);
+			const bool all_sent = std::all_of(clients_.begin(), clients_.end(),
+							  [](const auto &c) { return c->pending() == 0; });
+			if (all_sent || Clock::now() >= drain_deadline)
+				return;
+		}
+
+		fds.clear();
+		fds.push_back({listener_.get(), POLLIN, 0});
+		fds.push_back({wake_fd_.get(), POLLIN, 0});
+		fds.push_back({signal_fd, POLLIN, 0});
+		for (const auto &client : clients_)
+			fds.push_back({client->fd(),
+				       short(POLLIN | (client->pending() > 0 ? POLLOUT : 0)), 0});
+		int timeout_ms = -1;
+		if (finished)
+			timeout_ms = int(std::chrono::duration_cast<std::chrono::milliseconds>(
+						 drain_deadline - Clock::now())
+						 .count()) +
+				     1;
+		const int ready = ::poll(fds.data(), fds.size(), std::max(timeout_ms, -1));
+		if (ready < 0 && errno != EINTR) {
+			std::fprintf(stderr, "handtrackd: poll: %s\n", std::strerror(errno));
+			return;
+		}
+		if (ready <= 0)
+			continue;
+
+		if (fds[1].revents & POLLIN)
+			drain_eventfd(wake_fd_.get());
+		if (signal_fd >= 0 && (fds[2].revents & POLLIN)) {
+			signalfd_siginfo info;
+			while (::read(signal_fd, &info, sizeof info) == sizeof info) {
+				if (stopping) // a second signal: no more draining
+					drain_deadline = Clock::now();
+				stopping = true;
+				on_stop(static_cast<int>(info.ssi_signo));
+			}
+		}
+		// Clients first, by index: accepting appends to clients_ and would shift nothing,
+		// but the poll entries only cover the clients that existed when it was built.
+		const std::size_t polled = fds.size() - 3;
+		for (std::size_t i = 0; i < polled; ++i) {
+			ClientConnection &client = *clients_[i];
+			const short revents = fds[i + 3].revents;
+			if (revents == 0 || client.fd() < 0)
+				continue;
+			if (revents & POLLOUT) {
+				if (!client.flush()) {
+					client = ClientConnection(UniqueFd(), 0);
+					continue;
+				}
+			}
+			if (revents & (POLLIN | POLLHUP | POLLERR)) {
+				const bool open = client.read_requests([&](std::string_view line) {
+					answer(client, line, status);
+				});
+				if (!open && client.fd() >= 0)
+					client = ClientConnection(UniqueFd(), 0);
+			}
+		}
+		if (fds[0].revents & POLLIN)
+			accept_clients();
+	}
+}
+
+} // namespace handtrack

@@ -1,0 +1,93 @@
+// The daemon's socket publisher: owns the listening socket and every client, answers requests,
+// and fans each report out to the clients that watch. It runs the daemon's main thread.
+//
+// Inputs: report lines from the tracker thread (post, thread-safe), client connections and
+// their request lines, signals through a signalfd. Outputs: protocol v1 lines to the clients
+// (docs/PROTOCOL.md). State: the clients (each with a bounded output buffer), the latest
+// report for ?POLL;, an inbox of reports not yet fanned out. Cost per report: one copy into
+// each watching client's buffer and one non-blocking send each; a client whose buffer is full
+// is disconnected instead of ever being waited for.
+#pragma once
+
+#include "handtrack/protocol.hpp"
+
+#include "client_connection.hpp"
+#include "unix_socket.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace handtrack
+{
+
+struct PublisherOptions {
+	std::string socket_path;
+	std::size_t client_buffer_bytes = 256 * 1024; // output buffered per client
+	int max_clients = 64;
+	std::string release = HANDTRACK_VERSION;
+	// After the last report, how long clients get to take what is queued for them.
+	std::chrono::milliseconds drain_timeout{2000};
+	// The same after SIGINT/SIGTERM, when the daemon must be gone within a second.
+	std::chrono::milliseconds signal_drain_timeout{300};
+};
+
+class Publisher
+{
+public:
+	// Claims the socket path (see listen_unix). Null with kind and *error when it cannot.
+	static std::unique_ptr<Publisher> create(const PublisherOptions &options,
+						 ListenError &kind, std::string *error);
+	// Closes every client and removes the socket file.
+	~Publisher();
+	Publisher(const Publisher &) = delete;
+	Publisher &operator=(const Publisher &) = delete;
+
+	// Any thread: one HANDS line for the clients; then finish() once no more will come.
+	void post(std::string report);
+	void finish();
+
+	// The calling thread serves clients until finish() was called and every posted report
+	// went out (or the drain timeout passed). SIGINT/SIGTERM read from signal_fd call
+	// on_stop, which must make the producer finish() soon. status fills the source side of
+	// a STATUS reply; the publisher adds its clients.
+	void run(int signal_fd, const std::function<void(int signal)> &on_stop,
+		 const std::function<StatusInfo()> &status);
+
+	int clients() const { return client_count_.load(std::memory_order_relaxed); }
+	std::int64_t slow_clients_dropped() const
+	{
+		return slow_dropped_.load(std::memory_order_relaxed);
+	}
+
+private:
+	explicit Publisher(const PublisherOptions &options);
+	void accept_clients();
+	void answer(ClientConnection &client, std::string_view line,
+		    const std::function<StatusInfo()> &status);
+	// False if the client had to be dropped for being slow.
+	bool send(ClientConnection &client, std::string_view text);
+	void fan_out();
+	void drop_closed();
+
+	PublisherOptions options_;
+	UniqueFd listener_;
+	UniqueFd wake_fd_; // eventfd: the tracker thread rings it per post
+	std::vector<std::unique_ptr<ClientConnection>> clients_;
+	std::string latest_;
+
+	std::mutex inbox_mutex_;
+	std::vector<std::string> inbox_; // guarded
+	bool finished_ = false;          // guarded
+	std::vector<std::string> taken_; // the inbox, swapped out for fan-out
+
+	std::atomic<int> client_count_{0};
+	std::atomic<std::int64_t> slow_dropped_{0};
+};
+
+} // namespace handtrack

@@ -1,0 +1,85 @@
+// handtrackd: the two-hand tracking daemon. Reads a source on a capture thread, tracks on a
+// tracker thread, and publishes protocol v1 (docs/PROTOCOL.md) on a UNIX socket.
+#include "handtrack/config.hpp"
+
+#include "daemon.hpp"
+#include "frame_ring.hpp"
+#include "unix_socket.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+
+using namespace handtrack;
+
+int main(int argc, char **argv)
+{
+	CLI::App app{"handtrackd " HANDTRACK_VERSION
+		     ": track the signer's RIGHT and LEFT hand and publish both over a UNIX "
+		     "socket (newline-delimited JSON, docs/PROTOCOL.md)"};
+	app.set_version_flag("--version", "handtrackd " HANDTRACK_VERSION);
+	app.footer("Exit status: 0 done (stream ended, --frames reached, SIGINT/SIGTERM), "
+		   "1 the source or tracker failed, 2 a bad option, 3 a running daemon owns the "
+		   "socket.\nTry: handtrack watch --socket PATH");
+
+	DaemonOptions o;
+	std::vector<std::string> sets;
+	std::string socket_path;
+	app.add_option("--source", o.source,
+		       "Where frames come from: file:PATH (any video OpenCV decodes) or "
+		       "synthetic[:SCENE] (handtrack scenes lists them)")
+		->capture_default_str();
+	app.add_option("--socket", socket_path,
+		       "UNIX socket to serve (default $XDG_RUNTIME_DIR/handtrack.sock, or "
+		       "/run/handtrack/handtrack.sock as root)");
+	app.add_option("--mode", o.mode, "Pipeline configuration: T (tracking)")
+		->capture_default_str();
+	app.add_option("--preset", o.preset, "Parameter preset: default or thesis")
+		->capture_default_str();
+	app.add_option("--set", sets,
+		       "Override one parameter, KEY=VALUE (repeatable; handtrack config lists "
+		       "them)");
+	app.add_option("--frames", o.max_frames, "Stop after capturing N frames")
+		->check(CLI::PositiveNumber);
+	app.add_flag("--fast", o.fast,
+		     "Read recordings as fast as possible instead of at their frame rate");
+	app.add_flag("--no-drop", o.no_drop,
+		     "A recording waits for the tracker instead of dropping frames (not for "
+		     "cameras)");
+	app.add_flag("--loop", o.loop, "Start a recording or scene again at its end");
+	app.add_option("--ring-slots", o.ring_slots, "Frame slots between capture and tracking")
+		->check(CLI::Range(std::size_t{2}, FrameRing::max_slots))
+		->capture_default_str();
+	app.add_option("--client-buffer", o.client_buffer_bytes,
+		       "Output bytes buffered per client; a client that lets it fill is "
+		       "disconnected")
+		->check(CLI::Range(std::size_t{4096}, std::size_t{64} << 20))
+		->capture_default_str();
+	app.add_option("--max-clients", o.max_clients, "Clients served at once")
+		->check(CLI::Range(1, 1024))
+		->capture_default_str();
+
+	try {
+		app.parse(argc, argv);
+	} catch (const CLI::ParseError &e) {
+		const int code = app.exit(e);
+		return code == 0 ? kExitOk : kExitUsage;
+	}
+
+	std::string error;
+	if (o.mode != "T" && o.mode != "DT" && o.mode != "DTL") {
+		std::fprintf(stderr, "handtrackd: --mode '%s': expected T, DT or DTL\n",
+			     o.mode.c_str());
+		return kExitUsage;
+	}
+	if (!Config::from_preset_and_overrides(o.preset, sets, o.config, &error)) {
+		std::fprintf(stderr, "handtrackd: %s\n", error.c_str());
+		return kExitUsage;
+	}
+	o.socket_path = socket_path.empty() ? default_socket_path(&error) : socket_path;
+	if (o.socket_path.empty()) {
+		std::fprintf(stderr, "handtrackd: %s\n", error.c_str());
+		return kExitUsage;
+	}
+	return run_daemon(o);
+}
