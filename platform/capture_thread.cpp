@@ -19,8 +19,8 @@ std::int64_t to_ns(Clock::time_point t)
 
 CaptureThread::CaptureThread(std::unique_ptr<FrameSource> source, FrameRing &ring,
 			     const CaptureOptions &options, Reopen reopen)
-	: source_(std::move(source)), ring_(ring), options_(options), reopen_(std::move(reopen)),
-	  size_(source_->size())
+    : source_(std::move(source)), ring_(ring), options_(options), reopen_(std::move(reopen)),
+      size_(source_->size())
 {
 	if (!source_->can_wait())
 		options_.wait_for_tracker = false;
@@ -34,6 +34,8 @@ CaptureThread::~CaptureThread()
 
 void CaptureThread::start()
 {
+	if (thread_.joinable() || finished())
+		return;
 	thread_ = std::thread([this] { loop(); });
 }
 
@@ -45,6 +47,9 @@ void CaptureThread::request_stop()
 	}
 	stop_flag_.store(true, std::memory_order_relaxed);
 	wake_.notify_all();
+	if (!thread_.joinable())
+		finished_.store(true,
+				std::memory_order_release); // never started: nothing will come
 }
 
 void CaptureThread::join()
@@ -114,8 +119,7 @@ void CaptureThread::loop()
 		slot->sequence = sequence++;
 		// A camera stamps its frames when they are exposed; a recording's frame is
 		// "captured" when it is handed on, after its pacing.
-		slot->timestamp_ns =
-			source_->can_wait() ? to_ns(Clock::now()) : info.timestamp_ns;
+		slot->timestamp_ns = source_->can_wait() ? to_ns(Clock::now()) : info.timestamp_ns;
 		ring_.end_write();
 		captured_.fetch_add(1, std::memory_order_relaxed);
 	}

@@ -47,8 +47,10 @@ public:
 	CaptureThread(const CaptureThread &) = delete;
 	CaptureThread &operator=(const CaptureThread &) = delete;
 
+	// Once; start() after request_stop() does nothing.
 	void start();
-	// Any thread: ends the loop after the current read (a pacing sleep ends at once).
+	// Ends the loop after the current read (a pacing sleep ends at once). Call it from the
+	// thread that calls start(), or after start() returned.
 	void request_stop();
 	void join();
 

@@ -10,7 +10,7 @@ namespace handtrack
 {
 
 ClientConnection::ClientConnection(UniqueFd fd, std::size_t output_limit)
-	: fd_(std::move(fd)), limit_(output_limit)
+    : fd_(std::move(fd)), limit_(output_limit)
 {
 	in_.reserve(kMaxRequestBytes + 1);
 	out_.reserve(output_limit);

@@ -50,7 +50,7 @@ private:
 	std::string in_;
 	bool skipping_ = false; // inside an over-long line, until its "\n"
 	std::string out_;
-	std::size_t sent_ = 0;          // bytes of out_ already sent
+	std::size_t sent_ = 0;         // bytes of out_ already sent
 	bool sent_whole_lines_ = true; // the last byte sent was a "\n"
 };
 

@@ -29,8 +29,7 @@ using Clock = std::chrono::steady_clock;
 
 std::int64_t now_ns()
 {
-	return std::chrono::duration_cast<std::chrono::nanoseconds>(
-		       Clock::now().time_since_epoch())
+	return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
 		.count();
 }
 
@@ -41,8 +40,8 @@ class TrackerThread
 public:
 	TrackerThread(Tracker &tracker, FrameRing &ring, const CaptureThread &capture,
 		      Publisher &publisher, std::string mode)
-		: tracker_(tracker), ring_(ring), capture_(capture), publisher_(publisher),
-		  mode_(std::move(mode))
+	    : tracker_(tracker), ring_(ring), capture_(capture), publisher_(publisher),
+	      mode_(std::move(mode))
 	{
 	}
 	~TrackerThread() { join(); }
@@ -80,7 +79,10 @@ private:
 			context.t_capture_ns = slot->timestamp_ns;
 			ring_.end_read();
 
-			context.dropped = ring_.dropped();
+			// Exact and race-free, unlike reading the ring's counter now: the capture
+			// thread numbers frames 0, 1, 2..., the ring drops only the oldest, so the
+			// frames before this one that were not tracked are those not reported.
+			context.dropped = result.frame - context.seq;
 			context.t_publish_ns = now_ns();
 			publisher_.post(hands_report(result, context));
 			++context.seq;
@@ -100,7 +102,8 @@ private:
 		const std::size_t span = std::min<std::size_t>(count_, n) - 1;
 		const std::int64_t first = count_ > n ? oldest : times_[0];
 		if (span > 0 && t > first)
-			fps_.store(double(span) * 1e9 / double(t - first), std::memory_order_relaxed);
+			fps_.store(double(span) * 1e9 / double(t - first),
+				   std::memory_order_relaxed);
 	}
 
 	Tracker &tracker_;
@@ -146,10 +149,11 @@ int run_daemon(const DaemonOptions &options)
 	// with its default action and kill the daemon without cleaning up.
 	SignalBlock signals;
 	if (options.mode != "T") {
-		std::fprintf(stderr,
-			     "handtrackd: --mode %s is not available yet: only T (tracking) is built; "
-			     "DT and DTL come with the detection and learning phases\n",
-			     options.mode.c_str());
+		std::fprintf(
+			stderr,
+			"handtrackd: --mode %s is not available yet: only T (tracking) is built; "
+			"DT and DTL come with the detection and learning phases\n",
+			options.mode.c_str());
 		return kExitUsage;
 	}
 	std::string error;
@@ -204,7 +208,11 @@ int run_daemon(const DaemonOptions &options)
 		     options.no_drop ? ", no drops" : "", options.loop ? ", looping" : "",
 		     options.mode.c_str(), options.preset.c_str());
 	tracking.start();
-	capture.start();
+	if (options.wait_clients == 0)
+		capture.start();
+	else
+		std::fprintf(stderr, "handtrackd: waiting for %d watching client(s) to start\n",
+			     options.wait_clients);
 
 	auto status = [&] {
 		StatusInfo s;
@@ -217,15 +225,17 @@ int run_daemon(const DaemonOptions &options)
 		return s;
 	};
 	bool signalled = false;
-	publisher->run(
-		signals.fd(),
-		[&](int signo) {
-			if (!signalled)
-				std::fprintf(stderr, "handtrackd: %s, stopping\n", strsignal(signo));
-			signalled = true;
-			capture.request_stop();
-		},
-		status);
+	Publisher::Hooks hooks;
+	hooks.on_stop = [&](int signo) {
+		if (!signalled)
+			std::fprintf(stderr, "handtrackd: %s, stopping\n", strsignal(signo));
+		signalled = true;
+		capture.request_stop();
+	};
+	hooks.status = status;
+	hooks.watchers_needed = options.wait_clients;
+	hooks.on_watchers = [&] { capture.start(); };
+	publisher->run(signals.fd(), hooks);
 
 	capture.request_stop();
 	capture.join();

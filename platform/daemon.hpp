@@ -31,6 +31,7 @@ struct DaemonOptions {
 	bool fast = false;            // do not pace recordings to their frame rate
 	bool no_drop = false;         // a recording waits for the tracker instead of dropping
 	bool loop = false;            // restart a recording at its end
+	int wait_clients = 0;         // start capture once this many clients watch
 	std::size_t ring_slots = 4;
 	std::size_t client_buffer_bytes = 256 * 1024;
 	int max_clients = 64;

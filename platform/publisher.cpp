@@ -102,8 +102,8 @@ bool Publisher::send(ClientConnection &client, std::string_view text)
 void Publisher::accept_clients()
 {
 	for (;;) {
-		UniqueFd fd(::accept4(listener_.get(), nullptr, nullptr,
-				      SOCK_NONBLOCK | SOCK_CLOEXEC));
+		UniqueFd fd(
+			::accept4(listener_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
 		if (!fd) {
 			if (errno == EINTR || errno == ECONNABORTED)
 				continue;
@@ -123,8 +123,7 @@ void Publisher::accept_clients()
 	}
 }
 
-void Publisher::answer(ClientConnection &client, std::string_view line,
-		       const std::function<StatusInfo()> &status)
+void Publisher::answer(ClientConnection &client, std::string_view line, const Hooks &hooks)
 {
 	Request request;
 	std::string error;
@@ -135,13 +134,22 @@ void Publisher::answer(ClientConnection &client, std::string_view line,
 	switch (request.kind) {
 	case Request::Kind::Watch:
 		client.watching = request.enable;
+		if (!watchers_called_ && hooks.on_watchers && hooks.watchers_needed > 0) {
+			const auto watching =
+				std::count_if(clients_.begin(), clients_.end(),
+					      [](const auto &c) { return c->watching; });
+			if (watching >= hooks.watchers_needed) {
+				hooks.on_watchers();
+				watchers_called_ = true;
+			}
+		}
 		break;
 	case Request::Kind::Poll:
-		send(client, latest_.empty() ? error_message("no report yet: no frame tracked")
-					     : latest_);
+		send(client,
+		     latest_.empty() ? error_message("no report yet: no frame tracked") : latest_);
 		break;
 	case Request::Kind::Status: {
-		StatusInfo info = status();
+		StatusInfo info = hooks.status();
 		info.clients = static_cast<int>(clients_.size());
 		info.slow_clients_dropped = slow_dropped_.load(std::memory_order_relaxed);
 		send(client, status_message(info));
@@ -172,8 +180,7 @@ void Publisher::drop_closed()
 	client_count_.store(static_cast<int>(clients_.size()), std::memory_order_relaxed);
 }
 
-void Publisher::run(int signal_fd, const std::function<void(int signal)> &on_stop,
-		    const std::function<StatusInfo()> &status)
+void Publisher::run(int signal_fd, const Hooks &hooks)
 {
 	std::vector<pollfd> fds;
 	fds.reserve(clients_.capacity() + 3);
@@ -192,11 +199,12 @@ void Publisher::run(int signal_fd, const std::function<void(int signal)> &on_sto
 		drop_closed();
 
 		if (finished) {
-			const auto limit = stopping ? options_.signal_drain_timeout
-						    : options_.drain_timeout;
+			const auto limit =
+				stopping ? options_.signal_drain_timeout : options_.drain_timeout;
 			drain_deadline = std::min(drain_deadline, Clock::now() + limit);
-			const bool all_sent = std::all_of(clients_.begin(), clients_.end(),
-							  [](const auto &c) { return c->pending() == 0; });
+			const bool all_sent =
+				std::all_of(clients_.begin(), clients_.end(),
+					    [](const auto &c) { return c->pending() == 0; });
 			if (all_sent || Clock::now() >= drain_deadline)
 				return;
 		}
@@ -230,7 +238,7 @@ void Publisher::run(int signal_fd, const std::function<void(int signal)> &on_sto
 				if (stopping) // a second signal: no more draining
 					drain_deadline = Clock::now();
 				stopping = true;
-				on_stop(static_cast<int>(info.ssi_signo));
+				hooks.on_stop(static_cast<int>(info.ssi_signo));
 			}
 		}
 		// Clients first, by index: accepting appends to clients_ and would shift nothing,
@@ -249,7 +257,7 @@ void Publisher::run(int signal_fd, const std::function<void(int signal)> &on_sto
 			}
 			if (revents & (POLLIN | POLLHUP | POLLERR)) {
 				const bool open = client.read_requests([&](std::string_view line) {
-					answer(client, line, status);
+					answer(client, line, hooks);
 				});
 				if (!open && client.fd() >= 0)
 					client = ClientConnection(UniqueFd(), 0);

@@ -41,8 +41,8 @@ class Publisher
 {
 public:
 	// Claims the socket path (see listen_unix). Null with kind and *error when it cannot.
-	static std::unique_ptr<Publisher> create(const PublisherOptions &options,
-						 ListenError &kind, std::string *error);
+	static std::unique_ptr<Publisher> create(const PublisherOptions &options, ListenError &kind,
+						 std::string *error);
 	// Closes every client and removes the socket file.
 	~Publisher();
 	Publisher(const Publisher &) = delete;
@@ -52,12 +52,19 @@ public:
 	void post(std::string report);
 	void finish();
 
+	struct Hooks {
+		// SIGINT/SIGTERM read from the signal fd; must make the producer finish() soon.
+		std::function<void(int signal)> on_stop;
+		// Fills the source side of a STATUS reply; the publisher adds its clients.
+		std::function<StatusInfo()> status;
+		// Called once, when watchers_needed clients watch at the same time.
+		std::function<void()> on_watchers;
+		int watchers_needed = 0;
+	};
+
 	// The calling thread serves clients until finish() was called and every posted report
-	// went out (or the drain timeout passed). SIGINT/SIGTERM read from signal_fd call
-	// on_stop, which must make the producer finish() soon. status fills the source side of
-	// a STATUS reply; the publisher adds its clients.
-	void run(int signal_fd, const std::function<void(int signal)> &on_stop,
-		 const std::function<StatusInfo()> &status);
+	// went out (or the drain timeout passed).
+	void run(int signal_fd, const Hooks &hooks);
 
 	int clients() const { return client_count_.load(std::memory_order_relaxed); }
 	std::int64_t slow_clients_dropped() const
@@ -68,8 +75,7 @@ public:
 private:
 	explicit Publisher(const PublisherOptions &options);
 	void accept_clients();
-	void answer(ClientConnection &client, std::string_view line,
-		    const std::function<StatusInfo()> &status);
+	void answer(ClientConnection &client, std::string_view line, const Hooks &hooks);
 	// False if the client had to be dropped for being slow.
 	bool send(ClientConnection &client, std::string_view text);
 	void fan_out();
@@ -80,6 +86,7 @@ private:
 	UniqueFd wake_fd_; // eventfd: the tracker thread rings it per post
 	std::vector<std::unique_ptr<ClientConnection>> clients_;
 	std::string latest_;
+	bool watchers_called_ = false;
 
 	std::mutex inbox_mutex_;
 	std::vector<std::string> inbox_; // guarded

@@ -150,8 +150,9 @@ UniqueFd connect_unix(const std::string &path, std::string *error)
 	if (::connect(fd.get(), reinterpret_cast<const sockaddr *>(&addr), sizeof addr) != 0) {
 		if (error)
 			*error = errno_text("cannot connect to", path) +
-				 (errno == ENOENT || errno == ECONNREFUSED ? " (is handtrackd running?)"
-									   : "");
+				 (errno == ENOENT || errno == ECONNREFUSED
+					  ? " (is handtrackd running?)"
+					  : "");
 		return {};
 	}
 	return fd;

@@ -1,6 +1,7 @@
 // handtrack: the tools beside the daemon.
 //   handtrack run  --source URI [--preset P]      print hand positions per frame
 //   handtrack eval --mode T --clips DIR [...]      score tracking on annotated clips
+//   handtrack watch [--socket P] [--count N]       print the daemon's reports
 #include "handtrack/clip_runner.hpp"
 #include "handtrack/config.hpp"
 #include "handtrack/evaluation.hpp"
@@ -8,22 +9,28 @@
 #include "handtrack/synthetic_scene.hpp"
 
 #include "terminal.hpp"
+#include "unix_socket.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <limits>
+#include <vector>
 
 using namespace handtrack;
 namespace fs = std::filesystem;
 
 namespace
 {
+
+constexpr int kWatchProtoMajor = 1; // the protocol major this client understands
 
 int fail(const std::string &message)
 {
@@ -296,6 +303,137 @@ int eval_command(const EvalOptions &o)
 	return 0;
 }
 
+// One readable row per HANDS report.
+std::string hands_row(const nlohmann::json &m)
+{
+	char buffer[160];
+	std::string row;
+	std::snprintf(buffer, sizeof buffer, "frame %6lld", m.value("frame", 0LL));
+	row += buffer;
+	for (const char *side : {"right", "left"}) {
+		const nlohmann::json &h = m[side];
+		const std::string state = h.value("state", "?");
+		if (h.contains("x")) {
+			std::snprintf(buffer, sizeof buffer, "  %c %-8s (%6.1f, %6.1f) %.2f",
+				      side[0] == 'r' ? 'R' : 'L', state.c_str(),
+				      h["x"].get<double>(), h["y"].get<double>(),
+				      h.value("confidence", 0.0));
+		} else {
+			std::snprintf(buffer, sizeof buffer, "  %c %-8s %22s",
+				      side[0] == 'r' ? 'R' : 'L', state.c_str(), "");
+		}
+		row += buffer;
+	}
+	if (m.contains("face")) {
+		const nlohmann::json &f = m["face"];
+		std::snprintf(buffer, sizeof buffer, "  face %d,%d %dx%d", f["x"].get<int>(),
+			      f["y"].get<int>(), f["w"].get<int>(), f["h"].get<int>());
+		row += buffer;
+	} else {
+		row += "  no face";
+	}
+	const double latency_ms =
+		double(m.value("t_publish_ns", 0LL) - m.value("t_capture_ns", 0LL)) / 1e6;
+	std::snprintf(buffer, sizeof buffer, "  %.1f ms", latency_ms);
+	return row + buffer;
+}
+
+double percentile(std::vector<double> v, double q)
+{
+	if (v.empty())
+		return 0.0;
+	std::sort(v.begin(), v.end());
+	const auto i = static_cast<std::size_t>(std::ceil(q * double(v.size()))) - 1;
+	return v[std::min(i, v.size() - 1)];
+}
+
+struct WatchOptions {
+	std::string socket;
+	long count = -1;
+	bool json = false;
+	bool stats = false;
+};
+
+int watch_command(const WatchOptions &o)
+{
+	std::string error;
+	const std::string path = o.socket.empty() ? default_socket_path(&error) : o.socket;
+	if (path.empty())
+		return fail(error);
+	UniqueFd fd = connect_unix(path, &error);
+	if (!fd)
+		return fail(error);
+	LineReader reader(fd.get());
+	std::string line;
+	const auto hello = reader.next(line, std::chrono::seconds(5));
+	if (hello != LineReader::Status::Line)
+		return fail("no VERSION message from " + path);
+	const auto version = nlohmann::json::parse(line, nullptr, false);
+	if (version.is_discarded() || version.value("class", "") != "VERSION")
+		return fail("expected a VERSION message first, got: " + line.substr(0, 200));
+	if (version.value("proto_major", 0) != kWatchProtoMajor)
+		return fail("daemon speaks protocol " +
+			    std::to_string(version.value("proto_major", 0)) + ", this client " +
+			    std::to_string(kWatchProtoMajor));
+	if (!send_all(fd.get(), "?WATCH={\"enable\":true}\n"))
+		return fail("cannot send ?WATCH to " + path);
+
+	long reports = 0;
+	long gaps = 0;
+	long long last_seq = -1, dropped = 0;
+	std::vector<double> latencies;
+	bool closed = false;
+	while (o.count < 0 || reports < o.count) {
+		const auto status = reader.next(line, std::chrono::hours(24));
+		if (status == LineReader::Status::Timeout)
+			continue;
+		if (status != LineReader::Status::Line) {
+			closed = true;
+			break;
+		}
+		const auto m = nlohmann::json::parse(line, nullptr, false);
+		if (m.is_discarded()) {
+			std::fprintf(stderr, "handtrack watch: not JSON: %s\n",
+				     line.substr(0, 200).c_str());
+			continue;
+		}
+		const std::string cls = m.value("class", "");
+		if (cls == "ERROR") {
+			std::fprintf(stderr, "handtrack watch: daemon: %s\n",
+				     m.value("message", "").c_str());
+			continue;
+		}
+		if (cls != "HANDS")
+			continue; // a later minor version may add classes
+		++reports;
+		const long long seq = m.value("seq", -1LL);
+		if (last_seq >= 0 && seq != last_seq + 1)
+			++gaps;
+		last_seq = seq;
+		dropped = m.value("dropped", 0LL);
+		latencies.push_back(
+			double(m.value("t_publish_ns", 0LL) - m.value("t_capture_ns", 0LL)) / 1e6);
+		if (o.json)
+			std::printf("%s\n", line.c_str());
+		else
+			std::printf("%s\n", hands_row(m).c_str());
+		std::fflush(stdout);
+	}
+	if (closed)
+		std::fprintf(stderr,
+			     "handtrack watch: the daemon closed the connection after %ld "
+			     "reports\n",
+			     reports);
+	if (o.stats)
+		std::fprintf(stderr,
+			     "handtrack watch: %ld reports, %ld seq gaps, %lld frames dropped by "
+			     "the daemon, capture-to-publish latency p50 %.2f ms, p99 %.2f ms, max "
+			     "%.2f ms\n",
+			     reports, gaps, dropped, percentile(latencies, 0.5),
+			     percentile(latencies, 0.99), percentile(latencies, 1.0));
+	return closed && o.count >= 0 ? 1 : 0;
+}
+
 } // namespace
 
 int main(int argc, char **argv)
@@ -339,6 +477,17 @@ int main(int argc, char **argv)
 	std::string config_preset = "default";
 	auto *config = app.add_subcommand("config", "Print every parameter of a preset");
 	config->add_option("--preset", config_preset, "thesis or default")->capture_default_str();
+	WatchOptions wo;
+	auto *watch = app.add_subcommand(
+		"watch", "Connect to handtrackd and print one line per report (like gpspipe)");
+	watch->add_option("--socket", wo.socket,
+			  "The daemon's socket (default $XDG_RUNTIME_DIR/handtrack.sock, or "
+			  "/run/handtrack/handtrack.sock as root)");
+	watch->add_option("--count", wo.count, "Stop after N reports")->check(CLI::PositiveNumber);
+	watch->add_flag("--json", wo.json, "Print each report's raw JSON line");
+	watch->add_flag("--stats", wo.stats,
+			"At the end, print the report count, seq gaps and capture-to-publish "
+			"latency p50/p99 on stderr");
 	for (CLI::App *sub : {run, eval, config, scenes})
 		sub->add_option("--set", g_sets, "Override a parameter: KEY=VALUE (repeatable)");
 
@@ -347,6 +496,8 @@ int main(int argc, char **argv)
 		return run_command(run_uri, run_preset, run_debug);
 	if (*eval)
 		return eval_command(eo);
+	if (*watch)
+		return watch_command(wo);
 	if (*config) {
 		Config c;
 		std::string error;

@@ -47,6 +47,10 @@ int main(int argc, char **argv)
 		     "A recording waits for the tracker instead of dropping frames (not for "
 		     "cameras)");
 	app.add_flag("--loop", o.loop, "Start a recording or scene again at its end");
+	app.add_option("--wait-clients", o.wait_clients,
+		       "Start capture only once N clients watch (replaying a recording to known "
+		       "consumers from its first frame)")
+		->check(CLI::Range(1, 1024));
 	app.add_option("--ring-slots", o.ring_slots, "Frame slots between capture and tracking")
 		->check(CLI::Range(std::size_t{2}, FrameRing::max_slots))
 		->capture_default_str();

@@ -1,0 +1,541 @@
+// handtrackd end to end: the real binary, its real socket, real frames (synthetic scenes with
+// exact truth, and a real clip when ../shared/data is there).
+#include "daemon_harness.hpp"
+
+#include "handtrack/config.hpp"
+#include "handtrack/protocol.hpp"
+#include "handtrack/source.hpp"
+#include "handtrack/synthetic_scene.hpp"
+#include "handtrack/tracker.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+
+using namespace handtrack;
+using namespace handtrack::test;
+namespace fs = std::filesystem;
+
+namespace
+{
+
+constexpr const char *kCascade =
+	"/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml";
+
+class DaemonTest : public ::testing::Test
+{
+protected:
+	void SetUp() override
+	{
+		if (!fs::exists(kCascade))
+			GTEST_SKIP() << "opencv-data is not installed (" << kCascade << ")";
+		ASSERT_FALSE(dir_.path().empty());
+		socket_ = dir_.path() + "/handtrack.sock";
+	}
+
+	// Starts a daemon on socket_ and waits until it serves.
+	std::unique_ptr<Daemon> start(std::vector<std::string> args)
+	{
+		auto d = std::make_unique<Daemon>(socket_, std::move(args),
+						  dir_.path() + "/daemon" +
+							  std::to_string(++started_) + ".log");
+		EXPECT_TRUE(d->wait_ready()) << "handtrackd did not start:\n" << d->log();
+		return d;
+	}
+
+	// A client that has read the VERSION greeting.
+	std::unique_ptr<Client> connect()
+	{
+		auto c = std::make_unique<Client>(socket_);
+		EXPECT_TRUE(c->connected()) << c->error();
+		auto hello = c->message();
+		EXPECT_TRUE(hello && hello->value("class", "") == "VERSION");
+		return c;
+	}
+
+	TempDir dir_;
+	std::string socket_;
+	int started_ = 0;
+};
+
+double distance(const json &hand, const cv::Point2d &p)
+{
+	return std::hypot(hand["x"].get<double>() - p.x, hand["y"].get<double>() - p.y);
+}
+
+// Checks the accounting of one complete stream seen from its first report: seq counts
+// reports from 0 without a gap, frames only grow, and the frames skipped between two reports
+// are exactly the growth of "dropped" between them. Returns the frames reported.
+std::vector<std::int64_t> check_accounting(const std::vector<json> &reports)
+{
+	std::vector<std::int64_t> frames;
+	std::int64_t dropped_before = 0, last_frame = -1;
+	for (std::size_t i = 0; i < reports.size(); ++i) {
+		const json &r = reports[i];
+		EXPECT_EQ(r["seq"].get<std::int64_t>(), std::int64_t(i));
+		const std::int64_t frame = r["frame"], dropped = r["dropped"];
+		EXPECT_GT(frame, last_frame) << "report " << i;
+		EXPECT_EQ(frame - last_frame - 1, dropped - dropped_before)
+			<< "frames " << last_frame << ".." << frame << ": skipped frames must be "
+			<< "exactly the ones counted as dropped";
+		EXPECT_LE(r["t_capture_ns"].get<std::int64_t>(), r["t_publish_ns"].get<std::int64_t>());
+		last_frame = frame;
+		dropped_before = dropped;
+		frames.push_back(frame);
+	}
+	return frames;
+}
+
+} // namespace
+
+TEST_F(DaemonTest, GreetsWithVersionFirst)
+{
+	auto d = start({"--source", "synthetic:basic", "--wait-clients", "1"});
+	Client c(socket_);
+	ASSERT_TRUE(c.connected()) << c.error();
+	auto first = c.line();
+	ASSERT_TRUE(first);
+	EXPECT_EQ(*first, "{\"class\":\"VERSION\",\"release\":\"" HANDTRACK_VERSION
+			  "\",\"proto_major\":1,\"proto_minor\":0}");
+	ASSERT_TRUE(c.send("?VERSION;"));
+	EXPECT_EQ(c.line(), first);
+}
+
+TEST_F(DaemonTest, EveryFrameIsReportedOrCountedAsDropped)
+{
+	// Unpaced with two slots: rendering outruns tracking, so frames are dropped.
+	const int frames = 120;
+	auto d = start({"--source", "synthetic:crossing", "--fast", "--ring-slots", "2",
+			"--frames", std::to_string(frames), "--wait-clients", "1"});
+	auto c = connect();
+	ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+	const std::vector<json> reports = hands_of(c->rest());
+	EXPECT_EQ(d->wait(), 0) << d->log();
+	ASSERT_FALSE(reports.empty());
+	const std::vector<std::int64_t> seen = check_accounting(reports);
+	// The newest frame is never the one dropped, so the stream ends on the last frame and
+	// the last report's count is final.
+	EXPECT_EQ(seen.back(), frames - 1);
+	const std::int64_t dropped = reports.back()["dropped"];
+	EXPECT_EQ(std::int64_t(reports.size()) + dropped, frames);
+	EXPECT_GT(dropped, 0) << "the drop path was not exercised";
+	EXPECT_NE(d->log().find(std::to_string(dropped) + " dropped"), std::string::npos)
+		<< d->log();
+}
+
+TEST_F(DaemonTest, NoDropReportsEveryFrameWithinTenPixelsOfTheTruth)
+{
+	for (const std::string scene : {"basic", "crossing"}) {
+		SCOPED_TRACE(scene);
+		auto d = start({"--source", "synthetic:" + scene, "--fast", "--no-drop",
+				"--wait-clients", "1"});
+		auto c = connect();
+		ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+		const std::vector<json> reports = hands_of(c->rest());
+		EXPECT_EQ(d->wait(), 0) << d->log();
+		SyntheticScene truth_scene(scene);
+		ASSERT_EQ(int(reports.size()), truth_scene.frame_count());
+		check_accounting(reports);
+		int checked = 0;
+		cv::Mat image;
+		for (const json &r : reports) {
+			const int frame = r["frame"];
+			EXPECT_EQ(r["dropped"], 0);
+			SceneTruth truth;
+			truth_scene.render(frame, image, truth);
+			for (const char *side : {"right", "left"}) {
+				const HandTruth &t = side[0] == 'r' ? truth.right : truth.left;
+				if (!t.visible || t.occluded_fraction > 0.25)
+					continue;
+				++checked;
+				ASSERT_TRUE(r[side].contains("x")) << "frame " << frame << " " << side;
+				EXPECT_LE(distance(r[side], t.centre), 10.0)
+					<< "frame " << frame << " " << side << ": " << r[side].dump();
+			}
+		}
+		EXPECT_GT(checked, truth_scene.frame_count());
+	}
+}
+
+TEST_F(DaemonTest, PacedAtTheSourceFrameRate)
+{
+	// 30 fps: frame k is handed on no earlier than its slot in the schedule.
+	auto d = start({"--source", "synthetic:basic", "--frames", "31", "--wait-clients", "1"});
+	auto c = connect();
+	ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+	const std::vector<json> reports = hands_of(c->rest());
+	EXPECT_EQ(d->wait(), 0) << d->log();
+	ASSERT_EQ(reports.size(), 31u);
+	const double span_ms = double(reports.back()["t_capture_ns"].get<std::int64_t>() -
+				      reports.front()["t_capture_ns"].get<std::int64_t>()) /
+			       1e6;
+	EXPECT_GE(span_ms, 30 * 1000.0 / 30.0 - 15.0);
+}
+
+TEST_F(DaemonTest, RealClipMatchesTheSameTrackerInProcess)
+{
+	const char *env = std::getenv("HANDTRACK_DATA");
+	const fs::path data = env ? fs::path(env) : fs::path(HANDTRACK_SOURCE_DIR) / "../shared/data";
+	const fs::path clip = data / "eval/clips/slp_soup.mp4";
+	if (!fs::exists(clip))
+		GTEST_SKIP() << "real clip absent: " << clip << " (set HANDTRACK_DATA)";
+	auto d = start({"--source", "file:" + clip.string(), "--fast", "--no-drop",
+			"--wait-clients", "1"});
+	auto c = connect();
+	ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+	const std::vector<json> reports = hands_of(c->rest());
+	EXPECT_EQ(d->wait(), 0) << d->log();
+
+	// The same frames through the same tracker on this thread.
+	std::string error;
+	auto source = open_source("file:" + clip.string(), &error);
+	ASSERT_TRUE(source) << error;
+	auto tracker = Tracker::create(Config::defaults(), &error);
+	ASSERT_TRUE(tracker) << error;
+	cv::Mat frame;
+	FrameInfo info;
+	std::vector<json> expected;
+	while (source->read(frame, info)) {
+		FrameResult r = tracker->process(frame);
+		r.frame = info.sequence;
+		expected.push_back(json::parse(hands_report(r, ReportContext{})));
+	}
+	ASSERT_EQ(reports.size(), expected.size());
+	int located = 0;
+	for (std::size_t i = 0; i < reports.size(); ++i) {
+		for (const char *key : {"frame", "right", "left"})
+			EXPECT_EQ(reports[i][key], expected[i][key]) << "frame " << i << " " << key;
+		EXPECT_EQ(reports[i].contains("face"), expected[i].contains("face")) << i;
+		if (expected[i].contains("face")) {
+			EXPECT_EQ(reports[i]["face"], expected[i]["face"]) << i;
+		}
+		located += reports[i]["right"].contains("x") + reports[i]["left"].contains("x");
+	}
+	EXPECT_GT(located, int(reports.size())) << "the clip was barely tracked";
+}
+
+TEST_F(DaemonTest, PythonClientPrintsReports)
+{
+	if (std::system("python3 -c pass") != 0)
+		GTEST_SKIP() << "python3 is not installed";
+	auto d = start({"--source", "synthetic:basic", "--loop"});
+	const std::string out = dir_.path() + "/client.out";
+	const std::string command = "python3 " HANDTRACK_SOURCE_DIR "/examples/client.py --socket " +
+				    socket_ + " --count 5 --json > " + out;
+	ASSERT_EQ(std::system(command.c_str()), 0);
+	std::ifstream in(out);
+	std::vector<std::string> lines;
+	for (std::string l; std::getline(in, l);)
+		lines.push_back(l);
+	const std::vector<json> reports = hands_of(lines);
+	ASSERT_EQ(lines.size(), 5u);
+	ASSERT_EQ(reports.size(), 5u);
+	for (std::size_t i = 1; i < reports.size(); ++i)
+		EXPECT_EQ(reports[i]["seq"], reports[i - 1]["seq"].get<int>() + 1);
+
+	const std::string rows = dir_.path() + "/rows.out";
+	ASSERT_EQ(std::system(("python3 " HANDTRACK_SOURCE_DIR "/examples/client.py --socket " +
+			       socket_ + " --count 2 > " + rows)
+				      .c_str()),
+		  0);
+	std::ifstream rows_in(rows);
+	std::string row;
+	ASSERT_TRUE(std::getline(rows_in, row));
+	EXPECT_EQ(row.rfind("frame ", 0), 0u) << row;
+	EXPECT_NE(row.find(" R "), std::string::npos) << row;
+}
+
+TEST_F(DaemonTest, WatchToolPrintsRowsOrJson)
+{
+	auto d = start({"--source", "synthetic:basic", "--loop"});
+	const std::string out = dir_.path() + "/watch.out";
+	ASSERT_EQ(std::system((std::string(HANDTRACK_TOOL) + " watch --socket " + socket_ +
+			       " --count 3 --json > " + out)
+				      .c_str()),
+		  0);
+	std::ifstream in(out);
+	std::vector<std::string> lines;
+	for (std::string l; std::getline(in, l);)
+		lines.push_back(l);
+	ASSERT_EQ(lines.size(), 3u);
+	EXPECT_EQ(hands_of(lines).size(), 3u);
+
+	ASSERT_EQ(std::system((std::string(HANDTRACK_TOOL) + " watch --socket " + socket_ +
+			       " --count 2 > " + out)
+				      .c_str()),
+		  0);
+	std::ifstream rows(out);
+	std::string row;
+	ASSERT_TRUE(std::getline(rows, row));
+	EXPECT_EQ(row.rfind("frame ", 0), 0u) << row;
+	EXPECT_NE(row.find("R "), std::string::npos) << row;
+	EXPECT_NE(row.find(" ms"), std::string::npos) << row;
+}
+
+TEST_F(DaemonTest, StalledClientIsDroppedWhileThreeOthersGetEveryReport)
+{
+	// A 16 KiB output buffer: the stalled client's socket and buffer fill within a few
+	// hundred reports; the daemon must drop it and go on serving the other three.
+	auto d = start({"--source", "synthetic:crossing", "--fast", "--no-drop", "--loop",
+			"--frames", "1000", "--client-buffer", "16384", "--wait-clients", "4"});
+	auto stalled = connect();
+	const int small = 4096;
+	setsockopt(stalled->fd(), SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+	ASSERT_TRUE(stalled->send("?WATCH={\"enable\":true}"));
+	std::vector<std::unique_ptr<Client>> readers;
+	for (int i = 0; i < 3; ++i)
+		readers.push_back(connect());
+	std::vector<std::vector<std::string>> got(3);
+	std::vector<std::thread> threads;
+	for (int i = 0; i < 3; ++i)
+		threads.emplace_back([&, i] {
+			readers[i]->send("?WATCH={\"enable\":true}");
+			got[i] = readers[i]->rest();
+		});
+	for (auto &t : threads)
+		t.join();
+	EXPECT_EQ(d->wait(), 0) << d->log();
+	for (int i = 0; i < 3; ++i) {
+		SCOPED_TRACE("reader " + std::to_string(i));
+		const std::vector<json> reports = hands_of(got[i]);
+		ASSERT_EQ(reports.size(), 1000u);
+		check_accounting(reports);
+	}
+	// The stalled client got what fitted, perhaps the ERROR, then the close.
+	const std::vector<std::string> left = stalled->rest(10s);
+	EXPECT_LT(hands_of(left).size(), 1000u);
+	EXPECT_NE(d->log().find("1 slow clients dropped"), std::string::npos) << d->log();
+}
+
+TEST_F(DaemonTest, StatusCountsTheSlowClientAndTheOthers)
+{
+	auto d = start({"--source", "synthetic:crossing", "--fast", "--loop", "--client-buffer",
+			"8192"});
+	auto stalled = connect();
+	const int small = 4096;
+	setsockopt(stalled->fd(), SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+	ASSERT_TRUE(stalled->send("?WATCH={\"enable\":true}"));
+	auto watcher = connect();
+	ASSERT_TRUE(watcher->send("?WATCH={\"enable\":true}"));
+	auto asker = connect();
+	// Wait until the stalled one is gone, asking now and then.
+	json status;
+	for (int attempt = 0; attempt < 400; ++attempt) {
+		ASSERT_TRUE(asker->send("?STATUS;"));
+		auto s = asker->next_of("STATUS");
+		ASSERT_TRUE(s);
+		status = *s;
+		if (status["slow_clients_dropped"] == 1)
+			break;
+		// Keep the watcher's socket drained so that only the stalled client is slow.
+		while (watcher->line(0ms)) {
+		}
+		std::this_thread::sleep_for(25ms);
+	}
+	EXPECT_EQ(status["slow_clients_dropped"], 1) << status.dump();
+	EXPECT_EQ(status["clients"], 2) << status.dump();
+	EXPECT_EQ(status["source"], "synthetic:crossing");
+	EXPECT_EQ(status["mode"], "T");
+	EXPECT_GT(status["frames"].get<int>(), 0);
+	EXPECT_GT(status["fps"].get<double>(), 0.0);
+	EXPECT_GT(status["uptime_s"].get<double>(), 0.0);
+	const std::vector<std::string> last = stalled->rest(10s);
+	if (!last.empty() && last.back().find("ERROR") != std::string::npos) {
+		EXPECT_NE(last.back().find("client too slow"), std::string::npos) << last.back();
+	}
+}
+
+TEST_F(DaemonTest, EachMalformedRequestGetsAnErrorAndTheConnectionStays)
+{
+	auto d = start({"--source", "synthetic:basic", "--wait-clients", "1"});
+	auto c = connect();
+	const std::vector<std::pair<std::string, std::string>> cases = {
+		{"", "empty request"},
+		{"hello", "request must start with '?'"},
+		{"?", "missing request class after '?'"},
+		{"?FOO;", "unknown request class \"FOO\""},
+		{"?WATCH={enable:true}", "invalid JSON in ?WATCH"},
+		{"?WATCH=true", "?WATCH needs a JSON object: ?WATCH={\"enable\":true}"},
+		{"?WATCH={}", "?WATCH needs \"enable\""},
+		{"?WATCH={\"enable\":1}", "?WATCH \"enable\" must be true or false"},
+		{"?POLL;x", "expected ?POLL; (no arguments)"},
+		{"?" + std::string(2000, 'A'), "request longer than 1024 bytes"},
+	};
+	for (const auto &[request, message] : cases) {
+		ASSERT_TRUE(c->send(request));
+		auto reply = c->message();
+		ASSERT_TRUE(reply) << request.substr(0, 40);
+		EXPECT_EQ((*reply)["class"], "ERROR") << request.substr(0, 40);
+		EXPECT_EQ((*reply)["message"], message) << request.substr(0, 40);
+	}
+	// A request in two pieces is one request.
+	ASSERT_TRUE(send_all(c->fd(), "?VERS"));
+	std::this_thread::sleep_for(50ms);
+	ASSERT_TRUE(c->send("ION;"));
+	auto version = c->message();
+	ASSERT_TRUE(version);
+	EXPECT_EQ((*version)["class"], "VERSION");
+	// Nothing tracked yet: ?POLL; says so.
+	ASSERT_TRUE(c->send("?POLL;"));
+	auto poll = c->message();
+	ASSERT_TRUE(poll);
+	EXPECT_EQ((*poll)["class"], "ERROR");
+	EXPECT_EQ((*poll)["message"], "no report yet: no frame tracked");
+	// Still served: watching starts the stream, and POLL gives a report.
+	ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+	ASSERT_TRUE(c->next_of("HANDS"));
+	ASSERT_TRUE(c->send("?WATCH={\"enable\":false}"));
+	ASSERT_TRUE(c->send("?POLL;"));
+	EXPECT_TRUE(c->next_of("HANDS"));
+}
+
+TEST_F(DaemonTest, NothingStreamsBeforeAWatch)
+{
+	auto d = start({"--source", "synthetic:basic", "--loop"});
+	auto c = connect();
+	std::this_thread::sleep_for(300ms);
+	ASSERT_TRUE(c->send("?STATUS;"));
+	auto first = c->message();
+	ASSERT_TRUE(first);
+	EXPECT_EQ((*first)["class"], "STATUS") << first->dump();
+	EXPECT_GT((*first)["frames"].get<int>(), 0);
+}
+
+TEST_F(DaemonTest, SigtermStopsCleanlyWithinOneSecond)
+{
+	for (int signo : {SIGTERM, SIGINT}) {
+		SCOPED_TRACE(signo);
+		auto d = start({"--source", "synthetic:basic", "--loop"});
+		auto c = connect();
+		ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+		ASSERT_TRUE(c->next_of("HANDS"));
+		const auto sent = std::chrono::steady_clock::now();
+		d->signal(signo);
+		EXPECT_EQ(d->wait(5s), 0) << d->log();
+		const auto took = std::chrono::steady_clock::now() - sent;
+		EXPECT_LT(took, 1s);
+		EXPECT_FALSE(fs::exists(socket_)) << "socket file left behind";
+		c->rest(5s); // reports until the close, then EOF rather than a timeout
+		EXPECT_FALSE(c->line(100ms));
+	}
+}
+
+TEST_F(DaemonTest, RefusesASocketOwnedByALiveDaemon)
+{
+	auto first = start({"--source", "synthetic:basic", "--loop"});
+	Daemon second(socket_, {"--source", "synthetic:basic"}, dir_.path() + "/second.log");
+	EXPECT_EQ(second.wait(), 3);
+	EXPECT_NE(second.log().find("in use by a running daemon"), std::string::npos)
+		<< second.log();
+	auto c = connect(); // the first one still serves
+	ASSERT_TRUE(c->send("?VERSION;"));
+	EXPECT_TRUE(c->next_of("VERSION"));
+}
+
+TEST_F(DaemonTest, ReplacesAStaleSocketFileButNotOtherFiles)
+{
+	{
+		// A socket file nobody listens on, as a killed daemon leaves it.
+		UniqueFd fd(::socket(AF_UNIX, SOCK_STREAM, 0));
+		sockaddr_un addr{};
+		addr.sun_family = AF_UNIX;
+		std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", socket_.c_str());
+		ASSERT_EQ(::bind(fd.get(), reinterpret_cast<sockaddr *>(&addr), sizeof addr), 0);
+	}
+	ASSERT_TRUE(fs::exists(socket_));
+	{
+		auto d = start({"--source", "synthetic:basic", "--loop"});
+		auto c = connect();
+		d->signal(SIGTERM);
+		EXPECT_EQ(d->wait(), 0);
+	}
+	{
+		std::ofstream(socket_) << "not a socket";
+		Daemon d(socket_, {"--source", "synthetic:basic"}, dir_.path() + "/file.log");
+		EXPECT_EQ(d.wait(), 1);
+		EXPECT_NE(d.log().find("is not a socket"), std::string::npos) << d.log();
+		std::ifstream in(socket_);
+		std::string content;
+		std::getline(in, content);
+		EXPECT_EQ(content, "not a socket");
+	}
+}
+
+TEST_F(DaemonTest, BadOptionsNameTheValue)
+{
+	struct Case {
+		std::vector<std::string> args;
+		int code;
+		std::string named;
+	};
+	const std::vector<Case> cases = {
+		{{"--mode", "XYZ"}, 2, "XYZ"},
+		{{"--mode", "DTL"}, 2, "not available yet"},
+		{{"--preset", "fancy"}, 2, "fancy"},
+		{{"--set", "skin.threshold=999"}, 2, "skin.threshold"},
+		{{"--frames", "0"}, 2, "--frames"},
+		{{"--ring-slots", "40"}, 2, "--ring-slots"},
+		{{"--source", "nope:x"}, 1, "nope:x"},
+		{{"--source", "file:/no/such.mp4"}, 1, "/no/such.mp4"},
+		{{"--source", "synthetic:nosuch"}, 1, "nosuch"},
+		{{"--bogus"}, 2, "--bogus"},
+	};
+	for (const Case &c : cases) {
+		Daemon d(socket_, c.args, dir_.path() + "/bad.log");
+		EXPECT_EQ(d.wait(), c.code) << c.args[0] << "\n" << d.log();
+		EXPECT_NE(d.log().find(c.named), std::string::npos) << d.log();
+		EXPECT_FALSE(fs::exists(socket_)) << c.args[0];
+	}
+}
+
+TEST_F(DaemonTest, ReportsConformToTheSchema)
+{
+	if (std::system("python3 -c 'import jsonschema' 2>/dev/null") != 0)
+		GTEST_SKIP() << "python3-jsonschema is not installed";
+	auto d = start({"--source", "synthetic:occlusion", "--fast", "--no-drop", "--frames", "60",
+			"--wait-clients", "1"});
+	Client c(socket_); // everything it receives, the greeting included, is checked
+	ASSERT_TRUE(c.connected()) << c.error();
+	ASSERT_TRUE(c.send("?POLL;"));
+	ASSERT_TRUE(c.send("?STATUS;"));
+	ASSERT_TRUE(c.send("?BAD;"));
+	ASSERT_TRUE(c.send("?WATCH={\"enable\":true}"));
+	const std::vector<std::string> lines = c.rest();
+	EXPECT_EQ(d->wait(), 0) << d->log();
+	ASSERT_GE(hands_of(lines).size(), 60u);
+	const std::string file = dir_.path() + "/lines.jsonl";
+	{
+		std::ofstream out(file);
+		for (const std::string &l : lines)
+			out << l << "\n";
+	}
+	const std::string command =
+		"python3 -c 'import json, sys, jsonschema\n"
+		"schema = json.load(open(sys.argv[1]))\n"
+		"v = jsonschema.Draft202012Validator(schema)\n"
+		"bad = 0\n"
+		"for n, line in enumerate(open(sys.argv[2])):\n"
+		"    for e in v.iter_errors(json.loads(line)):\n"
+		"        bad += 1; print(n, e.message)\n"
+		"sys.exit(1 if bad else 0)' " HANDTRACK_SOURCE_DIR "/docs/protocol.schema.json " +
+		file;
+	EXPECT_EQ(std::system(command.c_str()), 0);
+	// Every class the daemon sent was there: VERSION, ERROR (poll, bad), STATUS, HANDS.
+	std::map<std::string, int> classes;
+	for (const std::string &l : lines)
+		++classes[json::parse(l)["class"].get<std::string>()];
+	EXPECT_EQ(classes["VERSION"], 1);
+	EXPECT_EQ(classes["ERROR"], 2);
+	EXPECT_EQ(classes["STATUS"], 1);
+}
