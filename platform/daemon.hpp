@@ -35,6 +35,7 @@ struct DaemonOptions {
 	std::size_t ring_slots = 4;
 	std::size_t client_buffer_bytes = 256 * 1024;
 	int max_clients = 64;
+	int cv_threads = -1; // OpenCV's worker threads; -1 leaves OpenCV's default
 };
 
 // Runs the daemon on the calling thread (which becomes the publisher); logs to stderr.

@@ -58,9 +58,16 @@ class Daemon
 {
 public:
 	Daemon(const std::string &socket, std::vector<std::string> args, const std::string &log)
-		: socket_(socket), log_(log)
+	    : socket_(socket), log_(log)
 	{
 		args.insert(args.begin(), {HANDTRACKD, "--socket", socket});
+		// scripts/tsan passes "--threads 1": OpenCV's TBB pool is not instrumented, so
+		// its hand-overs look like races to ThreadSanitizer.
+		if (const char *extra = std::getenv("HANDTRACKD_TEST_ARGS")) {
+			std::istringstream words(extra);
+			for (std::string w; words >> w;)
+				args.push_back(w);
+		}
 		std::vector<char *> argv;
 		for (std::string &a : args)
 			argv.push_back(a.data());
@@ -143,7 +150,7 @@ class Client
 {
 public:
 	explicit Client(const std::string &socket)
-		: fd_(connect_unix(socket, &error_)), reader_(fd_.get())
+	    : fd_(connect_unix(socket, &error_)), reader_(fd_.get())
 	{
 	}
 	bool connected() const { return bool(fd_); }

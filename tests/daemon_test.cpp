@@ -30,6 +30,15 @@ namespace fs = std::filesystem;
 namespace
 {
 
+#if defined(__SANITIZE_THREAD__)
+// Under ThreadSanitizer (scripts/tsan) the in-process tracker runs without OpenCV's TBB pool,
+// whose uninstrumented hand-overs would be reported as races; the daemon gets --threads 1.
+const bool opencv_serial = [] {
+	cv::setNumThreads(1);
+	return true;
+}();
+#endif
+
 constexpr const char *kCascade =
 	"/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml";
 
@@ -89,7 +98,8 @@ std::vector<std::int64_t> check_accounting(const std::vector<json> &reports)
 		EXPECT_EQ(frame - last_frame - 1, dropped - dropped_before)
 			<< "frames " << last_frame << ".." << frame << ": skipped frames must be "
 			<< "exactly the ones counted as dropped";
-		EXPECT_LE(r["t_capture_ns"].get<std::int64_t>(), r["t_publish_ns"].get<std::int64_t>());
+		EXPECT_LE(r["t_capture_ns"].get<std::int64_t>(),
+			  r["t_publish_ns"].get<std::int64_t>());
 		last_frame = frame;
 		dropped_before = dropped;
 		frames.push_back(frame);
@@ -116,8 +126,8 @@ TEST_F(DaemonTest, EveryFrameIsReportedOrCountedAsDropped)
 {
 	// Unpaced with two slots: rendering outruns tracking, so frames are dropped.
 	const int frames = 120;
-	auto d = start({"--source", "synthetic:crossing", "--fast", "--ring-slots", "2",
-			"--frames", std::to_string(frames), "--wait-clients", "1"});
+	auto d = start({"--source", "synthetic:crossing", "--fast", "--ring-slots", "2", "--frames",
+			std::to_string(frames), "--wait-clients", "1"});
 	auto c = connect();
 	ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
 	const std::vector<json> reports = hands_of(c->rest());
@@ -159,9 +169,11 @@ TEST_F(DaemonTest, NoDropReportsEveryFrameWithinTenPixelsOfTheTruth)
 				if (!t.visible || t.occluded_fraction > 0.25)
 					continue;
 				++checked;
-				ASSERT_TRUE(r[side].contains("x")) << "frame " << frame << " " << side;
+				ASSERT_TRUE(r[side].contains("x"))
+					<< "frame " << frame << " " << side;
 				EXPECT_LE(distance(r[side], t.centre), 10.0)
-					<< "frame " << frame << " " << side << ": " << r[side].dump();
+					<< "frame " << frame << " " << side << ": "
+					<< r[side].dump();
 			}
 		}
 		EXPECT_GT(checked, truth_scene.frame_count());
@@ -186,7 +198,8 @@ TEST_F(DaemonTest, PacedAtTheSourceFrameRate)
 TEST_F(DaemonTest, RealClipMatchesTheSameTrackerInProcess)
 {
 	const char *env = std::getenv("HANDTRACK_DATA");
-	const fs::path data = env ? fs::path(env) : fs::path(HANDTRACK_SOURCE_DIR) / "../shared/data";
+	const fs::path data =
+		env ? fs::path(env) : fs::path(HANDTRACK_SOURCE_DIR) / "../shared/data";
 	const fs::path clip = data / "eval/clips/slp_soup.mp4";
 	if (!fs::exists(clip))
 		GTEST_SKIP() << "real clip absent: " << clip << " (set HANDTRACK_DATA)";
@@ -231,7 +244,8 @@ TEST_F(DaemonTest, PythonClientPrintsReports)
 		GTEST_SKIP() << "python3 is not installed";
 	auto d = start({"--source", "synthetic:basic", "--loop"});
 	const std::string out = dir_.path() + "/client.out";
-	const std::string command = "python3 " HANDTRACK_SOURCE_DIR "/examples/client.py --socket " +
+	const std::string command = "python3 " HANDTRACK_SOURCE_DIR
+				    "/examples/client.py --socket " +
 				    socket_ + " --count 5 --json > " + out;
 	ASSERT_EQ(std::system(command.c_str()), 0);
 	std::ifstream in(out);
@@ -320,8 +334,8 @@ TEST_F(DaemonTest, StalledClientIsDroppedWhileThreeOthersGetEveryReport)
 
 TEST_F(DaemonTest, StatusCountsTheSlowClientAndTheOthers)
 {
-	auto d = start({"--source", "synthetic:crossing", "--fast", "--loop", "--client-buffer",
-			"8192"});
+	auto d = start(
+		{"--source", "synthetic:crossing", "--fast", "--loop", "--client-buffer", "8192"});
 	auto stalled = connect();
 	const int small = 4096;
 	setsockopt(stalled->fd(), SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
@@ -520,16 +534,16 @@ TEST_F(DaemonTest, ReportsConformToTheSchema)
 		for (const std::string &l : lines)
 			out << l << "\n";
 	}
-	const std::string command =
-		"python3 -c 'import json, sys, jsonschema\n"
-		"schema = json.load(open(sys.argv[1]))\n"
-		"v = jsonschema.Draft202012Validator(schema)\n"
-		"bad = 0\n"
-		"for n, line in enumerate(open(sys.argv[2])):\n"
-		"    for e in v.iter_errors(json.loads(line)):\n"
-		"        bad += 1; print(n, e.message)\n"
-		"sys.exit(1 if bad else 0)' " HANDTRACK_SOURCE_DIR "/docs/protocol.schema.json " +
-		file;
+	const std::string command = "python3 -c 'import json, sys, jsonschema\n"
+				    "schema = json.load(open(sys.argv[1]))\n"
+				    "v = jsonschema.Draft202012Validator(schema)\n"
+				    "bad = 0\n"
+				    "for n, line in enumerate(open(sys.argv[2])):\n"
+				    "    for e in v.iter_errors(json.loads(line)):\n"
+				    "        bad += 1; print(n, e.message)\n"
+				    "sys.exit(1 if bad else 0)' " HANDTRACK_SOURCE_DIR
+				    "/docs/protocol.schema.json " +
+				    file;
 	EXPECT_EQ(std::system(command.c_str()), 0);
 	// Every class the daemon sent was there: VERSION, ERROR (poll, bad), STATUS, HANDS.
 	std::map<std::string, int> classes;

@@ -46,18 +46,23 @@ bool make_config(const std::string &preset, const std::vector<std::string> &sets
 
 std::vector<std::string> g_sets;
 
-int run_command(const std::string &uri, const std::string &preset, const std::string &debug_dir)
+int run_command(const std::string &uri, const std::string &preset, const std::string &debug_dir,
+		bool quiet)
 {
 	Config config;
 	std::string error;
 	if (!make_config(preset, g_sets, config, &error))
 		return fail(error);
 	ClipRun run;
-	std::printf("# source %s, preset %s; frame right(x,y,state) left(x,y,state)\n", uri.c_str(),
-		    preset.c_str());
+	const auto started = std::chrono::steady_clock::now();
+	if (!quiet)
+		std::printf("# source %s, preset %s; frame right(x,y,state) left(x,y,state)\n",
+			    uri.c_str(), preset.c_str());
 	const bool ok = run_source(
 		config, uri, run, &error,
 		[&](long i, long) {
+			if (quiet)
+				return;
 			const FrameResult &r =
 				run.results.empty() ? FrameResult{} : run.results.back();
 			(void)i;
@@ -86,6 +91,12 @@ int run_command(const std::string &uri, const std::string &preset, const std::st
 		debug_dir);
 	if (!ok)
 		return fail(error);
+	// Decoding and tracking one after the other on this thread: the baseline the daemon's
+	// pipelined threads are measured against (scripts/daemon-throughput).
+	const double seconds =
+		std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+	std::fprintf(stderr, "handtrack run: %zu frames in %.3f s: %.1f fps on one thread\n",
+		     run.results.size(), seconds, double(run.results.size()) / seconds);
 	return 0;
 }
 
@@ -448,6 +459,8 @@ int main(int argc, char **argv)
 	run->add_option("--preset", run_preset, "thesis or default")->capture_default_str();
 	run->add_option("--overlay", run_debug,
 			"Write an overlay PNG per frame into this directory");
+	bool run_quiet = false;
+	run->add_flag("--quiet", run_quiet, "Print only the throughput at the end");
 
 	EvalOptions eo;
 	auto *eval =
@@ -493,7 +506,7 @@ int main(int argc, char **argv)
 
 	CLI11_PARSE(app, argc, argv);
 	if (*run)
-		return run_command(run_uri, run_preset, run_debug);
+		return run_command(run_uri, run_preset, run_debug, run_quiet);
 	if (*eval)
 		return eval_command(eo);
 	if (*watch)

@@ -59,6 +59,10 @@ int main(int argc, char **argv)
 		       "disconnected")
 		->check(CLI::Range(std::size_t{4096}, std::size_t{64} << 20))
 		->capture_default_str();
+	app.add_option("--threads", o.cv_threads,
+		       "OpenCV worker threads inside the stages (0 or 1: none, the tracker thread "
+		       "alone; default: OpenCV's choice)")
+		->check(CLI::Range(0, 64));
 	app.add_option("--max-clients", o.max_clients, "Clients served at once")
 		->check(CLI::Range(1, 1024))
 		->capture_default_str();
@@ -70,6 +74,13 @@ int main(int argc, char **argv)
 		return code == 0 ? kExitOk : kExitUsage;
 	}
 
+	if (app.count("--source") == 0) {
+		// Cameras arrive with issue 7; until then the default source is the scene, and a
+		// daemon should not stop after ten seconds of it.
+		o.loop = true;
+		std::fprintf(stderr, "handtrackd: no --source and no camera support in this build: "
+				     "using the synthetic scene, looping\n");
+	}
 	std::string error;
 	if (o.mode != "T" && o.mode != "DT" && o.mode != "DTL") {
 		std::fprintf(stderr, "handtrackd: --mode '%s': expected T, DT or DTL\n",
