@@ -57,8 +57,15 @@ public:
 	}
 
 	std::int64_t frames() const { return frames_.load(std::memory_order_relaxed); }
-	// First capture to last publish, once the thread has ended.
-	double seconds() const { return double(last_publish_ns_ - first_capture_ns_) / 1e9; }
+	// Frames after the first over the time from the first report to the last, once the
+	// thread has ended: the steady-state rate, start-up excluded.
+	double fps_overall() const
+	{
+		const std::int64_t n = frames();
+		return n > 1 && last_publish_ns_ > first_publish_ns_
+			       ? double(n - 1) * 1e9 / double(last_publish_ns_ - first_publish_ns_)
+			       : 0.0;
+	}
 	double fps() const { return fps_.load(std::memory_order_relaxed); }
 
 private:
@@ -80,8 +87,6 @@ private:
 			result.frame = slot->sequence;
 			context.t_capture_ns = slot->timestamp_ns;
 			ring_.end_read();
-			if (context.seq == 0)
-				first_capture_ns_ = context.t_capture_ns;
 
 			// Exact and race-free, unlike reading the ring's counter now: the capture
 			// thread numbers frames 0, 1, 2..., the ring drops only the oldest, so the
@@ -92,6 +97,8 @@ private:
 			++context.seq;
 			frames_.store(context.seq, std::memory_order_relaxed);
 			update_fps(context.t_publish_ns);
+			if (context.seq == 1)
+				first_publish_ns_ = context.t_publish_ns;
 			last_publish_ns_ = context.t_publish_ns;
 		}
 		publisher_.finish();
@@ -121,7 +128,7 @@ private:
 	std::atomic<double> fps_{0.0};
 	std::array<std::int64_t, 30> times_{};
 	std::size_t count_ = 0;
-	std::int64_t first_capture_ns_ = 0, last_publish_ns_ = 0;
+	std::int64_t first_publish_ns_ = 0, last_publish_ns_ = 0;
 };
 
 // SIGINT and SIGTERM arrive through a signalfd read by the publisher, so every thread must
@@ -250,11 +257,10 @@ int run_daemon(const DaemonOptions &options)
 	tracking.join();
 	const std::string capture_error = capture.error();
 	std::fprintf(stderr,
-		     "handtrackd: %lld frames captured, %lld tracked (%.1f fps from first capture "
-		     "to last report), %lld dropped, %lld bad, %lld slow clients dropped\n",
+		     "handtrackd: %lld frames captured, %lld tracked (%.1f fps from the first "
+		     "report to the last), %lld dropped, %lld bad, %lld slow clients dropped\n",
 		     static_cast<long long>(capture.captured()),
-		     static_cast<long long>(tracking.frames()),
-		     tracking.frames() > 1 ? double(tracking.frames()) / tracking.seconds() : 0.0,
+		     static_cast<long long>(tracking.frames()), tracking.fps_overall(),
 		     static_cast<long long>(ring.dropped()),
 		     static_cast<long long>(capture.bad_frames()),
 		     static_cast<long long>(publisher->slow_clients_dropped()));

@@ -150,7 +150,9 @@ void Publisher::answer(ClientConnection &client, std::string_view line, const Ho
 		break;
 	case Request::Kind::Status: {
 		StatusInfo info = hooks.status();
-		info.clients = static_cast<int>(clients_.size());
+		info.clients =
+			static_cast<int>(std::count_if(clients_.begin(), clients_.end(),
+						       [](const auto &c) { return c->fd() >= 0; }));
 		info.slow_clients_dropped = slow_dropped_.load(std::memory_order_relaxed);
 		send(client, status_message(info));
 		break;

@@ -107,6 +107,20 @@ std::vector<std::int64_t> check_accounting(const std::vector<json> &reports)
 	return frames;
 }
 
+// A client that stops reading: it watches, then asks for a few thousand STATUS replies it
+// never reads, so its socket and its buffer in the daemon fill within a few frames whatever
+// the frame rate (ThreadSanitizer builds track at a few frames per second).
+void stall(Client &c)
+{
+	const int small = 4096;
+	setsockopt(c.fd(), SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+	ASSERT_TRUE(c.send("?WATCH={\"enable\":true}"));
+	std::string flood;
+	for (int i = 0; i < 3000; ++i)
+		flood += "?STATUS;\n";
+	ASSERT_TRUE(send_all(c.fd(), flood));
+}
+
 } // namespace
 
 TEST_F(DaemonTest, GreetsWithVersionFirst)
@@ -299,36 +313,35 @@ TEST_F(DaemonTest, WatchToolPrintsRowsOrJson)
 
 TEST_F(DaemonTest, StalledClientIsDroppedWhileThreeOthersGetEveryReport)
 {
-	// A 16 KiB output buffer: the stalled client's socket and buffer fill within a few
-	// hundred reports; the daemon must drop it and go on serving the other three.
+	// A 16 KiB output buffer: the stalled client's socket and buffer fill at once; the daemon
+	// must drop it and go on serving the other three every report.
 	auto d = start({"--source", "synthetic:crossing", "--fast", "--no-drop", "--loop",
-			"--frames", "1000", "--client-buffer", "16384", "--wait-clients", "4"});
+			"--frames", "300", "--client-buffer", "16384", "--wait-clients", "4"});
 	auto stalled = connect();
-	const int small = 4096;
-	setsockopt(stalled->fd(), SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
 	ASSERT_TRUE(stalled->send("?WATCH={\"enable\":true}"));
 	std::vector<std::unique_ptr<Client>> readers;
-	for (int i = 0; i < 3; ++i)
+	for (int i = 0; i < 3; ++i) {
 		readers.push_back(connect());
+		ASSERT_TRUE(readers.back()->send("?WATCH={\"enable\":true}"));
+	}
+	// All four watch, so capture has started; only now does the first one stop reading.
+	stall(*stalled);
 	std::vector<std::vector<std::string>> got(3);
 	std::vector<std::thread> threads;
 	for (int i = 0; i < 3; ++i)
-		threads.emplace_back([&, i] {
-			readers[i]->send("?WATCH={\"enable\":true}");
-			got[i] = readers[i]->rest();
-		});
+		threads.emplace_back([&, i] { got[i] = readers[i]->rest(); });
 	for (auto &t : threads)
 		t.join();
 	EXPECT_EQ(d->wait(), 0) << d->log();
 	for (int i = 0; i < 3; ++i) {
 		SCOPED_TRACE("reader " + std::to_string(i));
 		const std::vector<json> reports = hands_of(got[i]);
-		ASSERT_EQ(reports.size(), 1000u);
+		ASSERT_EQ(reports.size(), 300u);
 		check_accounting(reports);
 	}
 	// The stalled client got what fitted, perhaps the ERROR, then the close.
 	const std::vector<std::string> left = stalled->rest(10s);
-	EXPECT_LT(hands_of(left).size(), 1000u);
+	EXPECT_LT(hands_of(left).size(), 300u);
 	EXPECT_NE(d->log().find("1 slow clients dropped"), std::string::npos) << d->log();
 }
 
@@ -337,9 +350,7 @@ TEST_F(DaemonTest, StatusCountsTheSlowClientAndTheOthers)
 	auto d = start(
 		{"--source", "synthetic:crossing", "--fast", "--loop", "--client-buffer", "8192"});
 	auto stalled = connect();
-	const int small = 4096;
-	setsockopt(stalled->fd(), SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
-	ASSERT_TRUE(stalled->send("?WATCH={\"enable\":true}"));
+	stall(*stalled);
 	auto watcher = connect();
 	ASSERT_TRUE(watcher->send("?WATCH={\"enable\":true}"));
 	auto asker = connect();
@@ -350,7 +361,7 @@ TEST_F(DaemonTest, StatusCountsTheSlowClientAndTheOthers)
 		auto s = asker->next_of("STATUS");
 		ASSERT_TRUE(s);
 		status = *s;
-		if (status["slow_clients_dropped"] == 1)
+		if (status["slow_clients_dropped"] == 1 && status["frames"] >= 3)
 			break;
 		// Keep the watcher's socket drained so that only the stalled client is slow.
 		while (watcher->line(0ms)) {
@@ -418,12 +429,18 @@ TEST_F(DaemonTest, NothingStreamsBeforeAWatch)
 {
 	auto d = start({"--source", "synthetic:basic", "--loop"});
 	auto c = connect();
-	std::this_thread::sleep_for(300ms);
-	ASSERT_TRUE(c->send("?STATUS;"));
-	auto first = c->message();
-	ASSERT_TRUE(first);
-	EXPECT_EQ((*first)["class"], "STATUS") << first->dump();
-	EXPECT_GT((*first)["frames"].get<int>(), 0);
+	// Frames are being tracked, yet each line that comes is the answer to a request.
+	int frames = 0;
+	for (int attempt = 0; attempt < 400 && frames < 5; ++attempt) {
+		std::this_thread::sleep_for(50ms);
+		ASSERT_TRUE(c->send("?STATUS;"));
+		auto reply = c->message();
+		ASSERT_TRUE(reply);
+		ASSERT_EQ((*reply)["class"], "STATUS") << reply->dump();
+		frames = (*reply)["frames"];
+	}
+	EXPECT_GE(frames, 5);
+	EXPECT_FALSE(c->line(200ms)) << "a line nobody asked for";
 }
 
 TEST_F(DaemonTest, SigtermStopsCleanlyWithinOneSecond)

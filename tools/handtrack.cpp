@@ -54,13 +54,17 @@ int run_command(const std::string &uri, const std::string &preset, const std::st
 	if (!make_config(preset, g_sets, config, &error))
 		return fail(error);
 	ClipRun run;
-	const auto started = std::chrono::steady_clock::now();
+	using Clock = std::chrono::steady_clock;
+	Clock::time_point first_done, last_done;
 	if (!quiet)
 		std::printf("# source %s, preset %s; frame right(x,y,state) left(x,y,state)\n",
 			    uri.c_str(), preset.c_str());
 	const bool ok = run_source(
 		config, uri, run, &error,
 		[&](long i, long) {
+			last_done = Clock::now();
+			if (i == 1)
+				first_done = last_done;
 			if (quiet)
 				return;
 			const FrameResult &r =
@@ -92,11 +96,13 @@ int run_command(const std::string &uri, const std::string &preset, const std::st
 	if (!ok)
 		return fail(error);
 	// Decoding and tracking one after the other on this thread: the baseline the daemon's
-	// pipelined threads are measured against (scripts/daemon-throughput).
-	const double seconds =
-		std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-	std::fprintf(stderr, "handtrack run: %zu frames in %.3f s: %.1f fps on one thread\n",
-		     run.results.size(), seconds, double(run.results.size()) / seconds);
+	// pipelined threads are measured against (scripts/daemon-throughput). Counted like the
+	// daemon's figure: frames after the first over the time from the first one's end to the
+	// last one's, so that start-up (the cascade, the decoder) is in neither.
+	const std::size_t n = run.results.size();
+	const double seconds = std::chrono::duration<double>(last_done - first_done).count();
+	std::fprintf(stderr, "handtrack run: %zu frames, %.1f fps on one thread\n", n,
+		     n > 1 && seconds > 0 ? double(n - 1) / seconds : 0.0);
 	return 0;
 }
 
