@@ -85,7 +85,7 @@ void CaptureThread::loop()
 			// Polling is enough here: only recordings wait, and a millisecond of delay
 			// per full ring costs them nothing but time.
 			while (!ring_.writable() && !stop_flag_.load(std::memory_order_relaxed))
-				std::this_thread::sleep_for(std::chrono::microseconds(200));
+				std::this_thread::sleep_for(std::chrono::milliseconds(1));
 		}
 		FrameRing::Slot *slot = ring_.begin_write();
 		if (!source_->read(slot->image, info)) {
