@@ -197,7 +197,9 @@ TEST_F(DaemonTest, NoDropReportsEveryFrameWithinTenPixelsOfTheTruth)
 TEST_F(DaemonTest, PacedAtTheSourceFrameRate)
 {
 	// 30 fps: frame k is handed on no earlier than its slot in the schedule.
-	auto d = start({"--source", "synthetic:basic", "--frames", "31", "--wait-clients", "1"});
+	// --no-drop: on a loaded machine tracking may lag a frame, and pacing is what is tested.
+	auto d = start({"--source", "synthetic:basic", "--frames", "31", "--no-drop",
+			"--wait-clients", "1"});
 	auto c = connect();
 	ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
 	const std::vector<json> reports = hands_of(c->rest());
@@ -324,12 +326,14 @@ TEST_F(DaemonTest, StalledClientIsDroppedWhileThreeOthersGetEveryReport)
 		readers.push_back(connect());
 		ASSERT_TRUE(readers.back()->send("?WATCH={\"enable\":true}"));
 	}
-	// All four watch, so capture has started; only now does the first one stop reading.
-	stall(*stalled);
 	std::vector<std::vector<std::string>> got(3);
 	std::vector<std::thread> threads;
 	for (int i = 0; i < 3; ++i)
 		threads.emplace_back([&, i] { got[i] = readers[i]->rest(); });
+	// Capture starts once all four watch; the first report shows it has, and from then on
+	// the first client reads nothing more.
+	EXPECT_TRUE(stalled->next_of("HANDS")); // not ASSERT: the reader threads must be joined
+	stall(*stalled);
 	for (auto &t : threads)
 		t.join();
 	EXPECT_EQ(d->wait(), 0) << d->log();
