@@ -16,6 +16,16 @@ ClientConnection::ClientConnection(UniqueFd fd, std::size_t output_limit)
 	out_.reserve(output_limit);
 }
 
+void ClientConnection::close()
+{
+	fd_.reset();
+	watching = false;
+	in_.clear();
+	out_.clear();
+	sent_ = 0;
+	skipping_ = false;
+}
+
 bool ClientConnection::read_requests(const std::function<void(std::string_view)> &on_line)
 {
 	char chunk[4096];

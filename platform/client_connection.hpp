@@ -27,6 +27,10 @@ public:
 	int fd() const { return fd_.get(); }
 	bool watching = false;
 
+	// Closes the socket and forgets what was queued; fd() is then -1 and the publisher drops
+	// the client at its next sweep. Safe inside read_requests' callback.
+	void close();
+
 	// Reads what is there and calls on_line for each complete request line, without its "\n".
 	// A line longer than kMaxRequestBytes is passed on cut to kMaxRequestBytes + 1 bytes (so
 	// the parser reports it as too long) and the rest of it is skipped. False when the client

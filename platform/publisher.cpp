@@ -89,13 +89,12 @@ bool Publisher::send(ClientConnection &client, std::string_view text)
 			      client.pending());
 		client.send_last(error_message(message));
 		std::fprintf(stderr, "handtrackd: %s (fd %d)\n", message, client.fd());
-		client.watching = false;
-		client = ClientConnection(UniqueFd(), 0);
+		client.close();
 		slow_dropped_.fetch_add(1, std::memory_order_relaxed);
 		return false;
 	}
 	if (!client.flush())
-		client = ClientConnection(UniqueFd(), 0);
+		client.close();
 	return true;
 }
 
@@ -253,7 +252,7 @@ void Publisher::run(int signal_fd, const Hooks &hooks)
 				continue;
 			if (revents & POLLOUT) {
 				if (!client.flush()) {
-					client = ClientConnection(UniqueFd(), 0);
+					client.close();
 					continue;
 				}
 			}
@@ -262,7 +261,7 @@ void Publisher::run(int signal_fd, const Hooks &hooks)
 					answer(client, line, hooks);
 				});
 				if (!open && client.fd() >= 0)
-					client = ClientConnection(UniqueFd(), 0);
+					client.close();
 			}
 		}
 		if (fds[0].revents & POLLIN)

@@ -136,3 +136,17 @@ TEST(ClientConnection, LastLineOnlyAtALineBoundary)
 	c.send_last("{\"class\":\"ERROR\"}\n");
 	EXPECT_EQ(read_available(p.client_side.get()), "{\"a\":1}\n{\"class\":\"ERROR\"}\n");
 }
+
+TEST(ClientConnection, CloseEndsTheConnectionAndForgetsTheOutput)
+{
+	Pair p = make_pair();
+	ClientConnection c(std::move(p.daemon_side), 4096);
+	c.watching = true;
+	ASSERT_TRUE(c.queue("{\"a\":1}\n"));
+	c.close();
+	EXPECT_EQ(c.fd(), -1);
+	EXPECT_FALSE(c.watching);
+	EXPECT_EQ(c.pending(), 0u);
+	char byte;
+	EXPECT_EQ(::read(p.client_side.get(), &byte, 1), 0); // the peer sees the close
+}

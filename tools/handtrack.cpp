@@ -38,12 +38,6 @@ int fail(const std::string &message)
 	return 1;
 }
 
-bool make_config(const std::string &preset, const std::vector<std::string> &sets, Config &config,
-		 std::string *error)
-{
-	return Config::from_preset_and_overrides(preset, sets, config, error);
-}
-
 std::vector<std::string> g_sets;
 
 int run_command(const std::string &uri, const std::string &preset, const std::string &debug_dir,
@@ -51,7 +45,7 @@ int run_command(const std::string &uri, const std::string &preset, const std::st
 {
 	Config config;
 	std::string error;
-	if (!make_config(preset, g_sets, config, &error))
+	if (!Config::from_preset_and_overrides(preset, g_sets, config, &error))
 		return fail(error);
 	ClipRun run;
 	using Clock = std::chrono::steady_clock;
@@ -144,7 +138,7 @@ int scenes_eval_command(const std::string &preset, double radius, const std::str
 {
 	Config config;
 	std::string error;
-	if (!make_config(preset, g_sets, config, &error))
+	if (!Config::from_preset_and_overrides(preset, g_sets, config, &error))
 		return fail(error);
 	std::printf("synthetic scenes, preset %s, radius %.1f px\n", preset.c_str(), radius);
 	std::printf("%-14s %6s %14s %14s %9s %9s %6s\n", "scene", "frames", "right", "left",
@@ -228,7 +222,7 @@ int eval_command(const EvalOptions &o)
 			    "with the detection and learning phases");
 	Config config;
 	std::string error;
-	if (!make_config(o.preset, g_sets, config, &error))
+	if (!Config::from_preset_and_overrides(o.preset, g_sets, config, &error))
 		return fail(error);
 	std::vector<ClipEntry> clips;
 	if (!read_clip_list((fs::path(o.clips) / "clips.csv").string(), clips, &error))
@@ -520,7 +514,7 @@ int main(int argc, char **argv)
 	if (*config) {
 		Config c;
 		std::string error;
-		if (!make_config(config_preset, g_sets, c, &error))
+		if (!Config::from_preset_and_overrides(config_preset, g_sets, c, &error))
 			return fail(error);
 		std::printf("%s", c.describe().c_str());
 		return 0;
