@@ -74,7 +74,9 @@ void CaptureThread::loop()
 	const double fps = source_->fps() > 0.0 ? source_->fps() : 30.0;
 	const auto period = std::chrono::duration_cast<Clock::duration>(
 		std::chrono::duration<double>(1.0 / fps));
-	Clock::time_point due = Clock::now();
+	// The schedule starts when the first frame is ready, not before its read: a
+	// slow first read would otherwise shorten the first period.
+	Clock::time_point due{};
 	std::int64_t sequence = 0;
 	FrameInfo info;
 

@@ -208,7 +208,9 @@ TEST_F(DaemonTest, PacedAtTheSourceFrameRate)
 	const double span_ms = double(reports.back()["t_capture_ns"].get<std::int64_t>() -
 				      reports.front()["t_capture_ns"].get<std::int64_t>()) /
 			       1e6;
-	EXPECT_GE(span_ms, 30 * 1000.0 / 30.0 - 15.0);
+	// The schedule starts at frame 0's hand-over, so 30 periods follow it; the
+	// period is whole nanoseconds, hence the 1 ms slack.
+	EXPECT_GE(span_ms, 30 * 1000.0 / 30.0 - 1.0);
 }
 
 TEST_F(DaemonTest, RealClipMatchesTheSameTrackerInProcess)
