@@ -63,6 +63,15 @@ Config Config::defaults()
 	c.tracking.init = TrackingConfig::Init::FaceSides;
 	c.tracking.ellipse_scale = 2.0;
 	c.tracking.lost_after_frames = 1;
+
+	// DT: the detector, trained on still photographs, misses many of the blurred
+	// hands of real footage (docs/results/detection.md, ARCHITECTURE.md), so as a
+	// gate it loses hands T keeps. It ranks instead: a candidate called a hand is
+	// preferred when a hand starts, and tracked hands are not dropped by it.
+	c.detection.start_only_hands = false;
+	c.detection.verify_misses = 0;
+	c.tracking.init_hand_boost = 4.0;
+	c.tracking.init_hand_threshold = 0.4;
 	return c;
 }
 
@@ -102,6 +111,31 @@ bool Config::from_preset_and_overrides(std::string_view preset,
 		return false;
 	out = config;
 	return true;
+}
+
+const char *mode_name(Mode m)
+{
+	switch (m) {
+	case Mode::T:
+		return "T";
+	case Mode::DT:
+		return "DT";
+	case Mode::DTL:
+		return "DTL";
+	}
+	return "?";
+}
+
+bool parse_mode(std::string_view name, Mode &out, std::string *error)
+{
+	for (Mode m : {Mode::T, Mode::DT, Mode::DTL})
+		if (name == mode_name(m)) {
+			out = m;
+			return true;
+		}
+	if (error)
+		*error = "unknown mode '" + std::string(name) + "' (expected T, DT or DTL)";
+	return false;
 }
 
 const char *preset_name(Preset p)
@@ -336,6 +370,21 @@ const std::vector<Field> &fields()
 			make_field(tr, "init_max_above", &Config::tracking, &T::init_max_above));
 		v.push_back(make_field(tr, "init_still_weight", &Config::tracking,
 				       &T::init_still_weight));
+		v.push_back(
+			make_field(tr, "init_hand_boost", &Config::tracking, &T::init_hand_boost));
+		v.push_back(make_field(tr, "init_hand_threshold", &Config::tracking,
+				       &T::init_hand_threshold));
+		const std::string de = "detection.";
+		using D = DetectionConfig;
+		v.push_back(make_field(de, "model", &Config::detection, &D::model));
+		v.push_back(make_field(de, "threshold", &Config::detection, &D::threshold));
+		v.push_back(make_field(de, "verify_every", &Config::detection, &D::verify_every));
+		v.push_back(make_field(de, "verify_misses", &Config::detection, &D::verify_misses));
+		v.push_back(make_field(de, "start_only_hands", &Config::detection,
+				       &D::start_only_hands));
+		v.push_back(make_field(de, "box_margin", &Config::detection, &D::box_margin));
+		v.push_back(make_field(de, "source_resolution", &Config::detection,
+				       &D::source_resolution));
 		return v;
 	}();
 	return f;
@@ -432,6 +481,12 @@ bool Config::validate(std::string *error) const
 		{"tracking.init_max_above", tracking.init_max_above, 0, 100},
 		{"tracking.keep_ellipse_scale", tracking.keep_ellipse_scale, 0, 10},
 		{"tracking.init_still_weight", tracking.init_still_weight, 0, 1},
+		{"tracking.init_hand_boost", tracking.init_hand_boost, 0, 1e6},
+		{"tracking.init_hand_threshold", tracking.init_hand_threshold, 0, 1},
+		{"detection.threshold", detection.threshold, 0, 1},
+		{"detection.verify_every", double(detection.verify_every), 1, 1e6},
+		{"detection.verify_misses", double(detection.verify_misses), 0, 1e6},
+		{"detection.box_margin", detection.box_margin, 0, 2},
 	};
 	for (const Range &r : ranges)
 		if (!(r.value >= r.lo && r.value <= r.hi)) {

@@ -16,6 +16,15 @@ void HandTracker::reset()
 	hands_ = {};
 }
 
+void HandTracker::lose(Side s)
+{
+	Hand &h = hands_[index(s)];
+	h.active = false;
+	h.missed = 0;
+	h.history = 0;
+	h.hull.clear();
+}
+
 std::array<std::optional<Ellipse>, 2> HandTracker::predict() const
 {
 	std::array<std::optional<Ellipse>, 2> out;
@@ -80,6 +89,7 @@ void HandTracker::start(Hand &h, const Ellipse &e, const Cluster &c, const cv::M
 	h.prev[1] = h.prev[0];
 	h.history = 1;
 	h.missed = 0;
+	h.started_now = true;
 	cluster_hull(c, labels, h.hull, scratch_);
 }
 
@@ -134,7 +144,8 @@ std::array<int, 2> HandTracker::initial_assignment(const std::vector<Cluster> &c
 
 void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 				      const std::vector<int> &candidates, const cv::Size &frame,
-				      const FaceZone *face, const std::vector<int> *moving)
+				      const FaceZone *face, const std::vector<int> *moving,
+				      const std::vector<float> *hand_scores)
 {
 	std::vector<int> usable;
 	for (int ci : candidates) {
@@ -182,9 +193,14 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 	// Otherwise each wanted hand takes the best usable cluster on its side of
 	// the face: moving pixels count fully, still ones at init_still_weight
 	// (hands move; necklines and skin-coloured walls do not).
+	// With a detector, a cluster it calls a hand weighs init_hand_boost times
+	// more: detection first, the side rule's preferences after it.
 	auto score = [&](int ci) {
 		const double m = moving ? (*moving)[ci] : 0.0;
-		return m + config_.init_still_weight * (clusters[ci].area - m);
+		const double w = hand_scores && (*hand_scores)[ci] >= config_.init_hand_threshold
+					 ? config_.init_hand_boost
+					 : 1.0;
+		return w * (m + config_.init_still_weight * (clusters[ci].area - m));
 	};
 	int used = -1;
 	for (int i = 0; i < 2; ++i) {
@@ -313,6 +329,8 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 			 const std::array<std::optional<Ellipse>, 2> &predicted,
 			 const FaceZone *face, const cv::Mat *motion, const cv::Mat *grey)
 {
+	for (Hand &h : hands_)
+		h.started_now = false;
 	for (int i = 0; i < 2; ++i) {
 		Hand &h = hands_[i];
 		if (!h.active)
@@ -363,12 +381,13 @@ void HandTracker::update(const cv::Mat &labels, const std::vector<Cluster> &clus
 
 void HandTracker::initialise(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 			     const std::vector<int> &candidates, const cv::Size &frame,
-			     const FaceZone *face, const std::vector<int> *moving)
+			     const FaceZone *face, const std::vector<int> *moving,
+			     const std::vector<float> *hand_scores)
 {
 	if (!wants_hand())
 		return;
 	if (config_.init == TrackingConfig::Init::FaceSides) {
-		start_by_face_sides(labels, clusters, candidates, frame, face, moving);
+		start_by_face_sides(labels, clusters, candidates, frame, face, moving, hand_scores);
 		return;
 	}
 	const std::array<bool, 2> wanted{!hands_[0].active, !hands_[1].active};
@@ -394,7 +413,9 @@ void HandTracker::report(const Association &a, FrameResult &out) const
 		const bool shared = hands_[1 - i].active && a.cluster[i] >= 0 &&
 				    a.cluster[i] == a.cluster[1 - i];
 		est.state = shared ? HandState::Occluded : HandState::Tracked;
-		est.pixels = int(a.cluster[i] >= 0 ? a.assigned[i].n : 0);
+		// A hand (re)started this frame took no pixels from the association, even
+		// when one was made for a hypothesis it dropped.
+		est.pixels = int(a.cluster[i] >= 0 && !h.started_now ? a.assigned[i].n : 0);
 		const double area = M_PI * h.ellipse.alpha * h.ellipse.beta;
 		est.confidence = area > 0 ? std::min(1.0, est.pixels / area) : 0.0;
 		if (est.pixels == 0) // just (re)started from a cluster

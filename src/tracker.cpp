@@ -5,6 +5,7 @@
 #include "handtrack/clusters.hpp"
 #include "handtrack/face_detector.hpp"
 #include "handtrack/face_zone.hpp"
+#include "handtrack/hand_detector.hpp"
 #include "handtrack/hand_tracker.hpp"
 #include "handtrack/skin_model.hpp"
 
@@ -30,6 +31,8 @@ struct Tracker::Impl {
 	BackgroundModel background;
 	ClusterFinder clusters;
 	HandTracker hands;
+	std::unique_ptr<HandDetector> detector; // DT and DTL
+	std::array<int, 2> verify_misses{0, 0};
 
 	std::int64_t frame = 0;
 	TrackerDebug dbg;
@@ -60,6 +63,66 @@ struct Tracker::Impl {
 		cv::bitwise_not(zone_mask, outside);
 		cv::bitwise_or(mask, outside, mask);
 	}
+	const cv::Mat *source_frame = nullptr; // this frame before resizing
+	double source_scale = 1.0;             // processing pixels per source pixel
+
+	bool is_hand(const Cluster &c) { return hand_score(c) >= config.detection.threshold; }
+
+	float hand_score(const Cluster &c)
+	{
+		if (config.detection.source_resolution && source_scale != 1.0) {
+			// The patch from the frame as captured: a hand of 25 processing
+			// pixels may have 80 source pixels of texture.
+			const double k = 1.0 / source_scale;
+			const cv::Rect box(int(c.box.x * k), int(c.box.y * k),
+					   int(std::ceil(c.box.width * k)),
+					   int(std::ceil(c.box.height * k)));
+			return detector->score(*source_frame, box, config.detection.box_margin);
+		}
+		return detector->score(dbg.frame, c.box, config.detection.box_margin);
+	}
+
+	// DT: a tracked hand whose own cluster the detector keeps calling no hand
+	// is dropped, so it restarts from a cluster that is one. While both hands
+	// share a cluster it is not asked: crossed hands are not in the training set.
+	void verify_hands(std::int64_t frame_index)
+	{
+		const DetectionConfig &dc = config.detection;
+		if (dc.verify_misses == 0 || frame_index % dc.verify_every != 0)
+			return;
+		// Shared as the association left it, before either hand is dropped here.
+		const bool shared = hands.active(Side::Right) && hands.active(Side::Left) &&
+				    assoc.cluster[0] >= 0 && assoc.cluster[0] == assoc.cluster[1];
+		for (Side s : kSides) {
+			const int h = index(s);
+			const int c = assoc.cluster[h];
+			if (!hands.active(s) || c < 0 || shared) {
+				verify_misses[h] = 0;
+				continue;
+			}
+			if (is_hand(found[c])) {
+				verify_misses[h] = 0;
+			} else if (++verify_misses[h] >= dc.verify_misses) {
+				hands.lose(s);
+				verify_misses[h] = 0;
+			}
+		}
+	}
+
+	// DT: only clusters the detector calls a hand may start one; their scores
+	// weigh the start rule's choice.
+	std::vector<float> hand_scores;
+	void keep_hand_candidates(const std::vector<Cluster> &cs)
+	{
+		hand_scores.assign(cs.size(), 0.0f);
+		for (int ci : candidates)
+			hand_scores[size_t(ci)] = hand_score(cs[size_t(ci)]);
+		if (config.detection.start_only_hands)
+			std::erase_if(candidates, [&](int ci) {
+				return hand_scores[size_t(ci)] < config.detection.threshold;
+			});
+	}
+
 	std::optional<FaceZone> zone;
 	std::vector<Cluster> found;
 	Association assoc;
@@ -95,6 +158,8 @@ struct Tracker::Impl {
 			input.copyTo(dbg.frame);
 		}
 		const cv::Mat &bgr = dbg.frame;
+		source_frame = &input;
+		source_scale = scale;
 		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
 		cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
 
@@ -175,6 +240,8 @@ struct Tracker::Impl {
 		const FaceZone *zp = zone ? &*zone : nullptr;
 		hands.update(dbg.labels, found, assoc, predicted, zp,
 			     raw_foreground.empty() ? nullptr : &raw_foreground, &grey);
+		if (detector)
+			verify_hands(r.frame);
 		if (hands.wants_hand()) {
 			candidates.clear();
 			if (config.tracking.init_from_static_skin) {
@@ -196,11 +263,16 @@ struct Tracker::Impl {
 					if (!held)
 						candidates.push_back(int(ci));
 				}
+				if (detector)
+					keep_hand_candidates(init_found);
 				hands.initialise(init_labels, init_found, candidates, bgr.size(),
-						 zp, &moving);
+						 zp, &moving, detector ? &hand_scores : nullptr);
 			} else {
 				unclaimed_clusters(assoc, candidates);
-				hands.initialise(dbg.labels, found, candidates, bgr.size(), zp);
+				if (detector)
+					keep_hand_candidates(found);
+				hands.initialise(dbg.labels, found, candidates, bgr.size(), zp,
+						 nullptr, detector ? &hand_scores : nullptr);
 			}
 		}
 		hands.report(assoc, r);
@@ -234,6 +306,11 @@ std::unique_ptr<Tracker> Tracker::create(const Config &config, std::string *erro
 	t->impl_ = std::make_unique<Impl>(config);
 	if (!t->impl_->face.load(error))
 		return nullptr;
+	if (config.mode != Mode::T) {
+		t->impl_->detector = HandDetector::load(config.detection.model, error);
+		if (!t->impl_->detector)
+			return nullptr;
+	}
 	return t;
 }
 
@@ -256,6 +333,7 @@ void Tracker::reset()
 	impl_->skin.reset();
 	impl_->background.reset();
 	impl_->hands.reset();
+	impl_->verify_misses = {0, 0};
 	impl_->frame = 0;
 }
 

@@ -2,12 +2,14 @@
 //   handtrack run  --source URI [--preset P]      print hand positions per frame
 //   handtrack eval --mode T --clips DIR [...]      score tracking on annotated clips
 //   handtrack watch [--socket P] [--count N]       print the daemon's reports
+//   handtrack train / detect-eval / detect-compare the hand detector (detect_commands.cpp)
 #include "handtrack/clip_runner.hpp"
 #include "handtrack/config.hpp"
 #include "handtrack/evaluation.hpp"
 #include "handtrack/report.hpp"
 #include "handtrack/synthetic_scene.hpp"
 
+#include "detect_commands.hpp"
 #include "terminal.hpp"
 #include "unix_socket.hpp"
 
@@ -216,14 +218,17 @@ struct EvalOptions {
 
 int eval_command(const EvalOptions &o)
 {
-	if (o.mode != "T")
-		return fail("--mode " + o.mode +
-			    ": this build implements the tracking phase only (T); DT and DTL come "
-			    "with the detection and learning phases");
 	Config config;
 	std::string error;
+	Mode mode = Mode::T;
+	if (!parse_mode(o.mode, mode, &error))
+		return fail("--mode: " + error);
+	if (mode == Mode::DTL)
+		return fail("--mode DTL: not available yet: T (tracking) and DT (detection) are "
+			    "built; DTL comes with the learning phase");
 	if (!Config::from_preset_and_overrides(o.preset, g_sets, config, &error))
 		return fail(error);
+	config.mode = mode;
 	std::vector<ClipEntry> clips;
 	if (!read_clip_list((fs::path(o.clips) / "clips.csv").string(), clips, &error))
 		return fail(error);
@@ -465,7 +470,7 @@ int main(int argc, char **argv)
 	EvalOptions eo;
 	auto *eval =
 		app.add_subcommand("eval", "Score tracking on annotated clips (ALGORITHM.md 4)");
-	eval->add_option("--mode", eo.mode, "Configuration: T")->capture_default_str();
+	eval->add_option("--mode", eo.mode, "Configuration: T or DT")->capture_default_str();
 	eval->add_option("--preset", eo.preset, "thesis or default")->capture_default_str();
 	eval->add_option("--clips", eo.clips, "Directory with clips.csv and labels/")->required();
 	eval->add_option("--json", eo.json, "Write the scores as JSON to this file");
@@ -501,10 +506,13 @@ int main(int argc, char **argv)
 	watch->add_flag("--stats", wo.stats,
 			"At the end, print the report count, seq gaps and capture-to-publish "
 			"latency p50/p99 on stderr");
+	add_detect_commands(app);
 	for (CLI::App *sub : {run, eval, config, scenes})
 		sub->add_option("--set", g_sets, "Override a parameter: KEY=VALUE (repeatable)");
 
 	CLI11_PARSE(app, argc, argv);
+	if (const int code = run_detect_commands(); code >= 0)
+		return code;
 	if (*run)
 		return run_command(run_uri, run_preset, run_debug, run_quiet);
 	if (*eval)

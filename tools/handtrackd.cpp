@@ -32,7 +32,8 @@ int main(int argc, char **argv)
 	app.add_option("--socket", socket_path,
 		       "UNIX socket to serve (default $XDG_RUNTIME_DIR/handtrack.sock, or "
 		       "/run/handtrack/handtrack.sock as root)");
-	app.add_option("--mode", o.mode, "Pipeline configuration: T (tracking)")
+	app.add_option("--mode", o.mode,
+		       "Pipeline configuration: T (tracking), DT (detection + tracking)")
 		->capture_default_str();
 	app.add_option("--preset", o.preset, "Parameter preset: default or thesis")
 		->capture_default_str();
@@ -82,15 +83,16 @@ int main(int argc, char **argv)
 				     "using the synthetic scene, looping\n");
 	}
 	std::string error;
-	if (o.mode != "T" && o.mode != "DT" && o.mode != "DTL") {
-		std::fprintf(stderr, "handtrackd: --mode '%s': expected T, DT or DTL\n",
-			     o.mode.c_str());
+	Mode mode = Mode::T;
+	if (!parse_mode(o.mode, mode, &error)) {
+		std::fprintf(stderr, "handtrackd: --mode: %s\n", error.c_str());
 		return kExitUsage;
 	}
 	if (!Config::from_preset_and_overrides(o.preset, sets, o.config, &error)) {
 		std::fprintf(stderr, "handtrackd: %s\n", error.c_str());
 		return kExitUsage;
 	}
+	o.config.mode = mode;
 	o.socket_path = socket_path.empty() ? default_socket_path(&error) : socket_path;
 	if (o.socket_path.empty()) {
 		std::fprintf(stderr, "handtrackd: %s\n", error.c_str());

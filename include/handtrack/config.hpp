@@ -141,18 +141,50 @@ struct TrackingConfig {
 	// FaceSides: weight of a still pixel against a moving one when choosing
 	// among candidates (1 = by area alone).
 	double init_still_weight = 1.0;
+	// FaceSides with a detector (DT): a candidate the detector calls a hand
+	// (score >= init_hand_threshold) weighs init_hand_boost times more.
+	double init_hand_boost = 1.0;
+	double init_hand_threshold = 0.5;
 };
+
+// Detection phase (ALGORITHM.md section 2): a classifier asks of each cluster
+// "is this a hand?" before a hand starts on it, and re-asks of the tracked hands.
+struct DetectionConfig {
+	// The model file (`handtrack train`); empty = the shipped model.
+	std::string model;
+	double threshold = 0.5; // hand when the classifier's score is at least this
+	// A tracked hand's own cluster is checked every N frames (the thesis checks
+	// the clusters after every association: 1) and the hand is dropped after
+	// this many checks in a row call it no hand (0 = never dropped).
+	int verify_every = 1;
+	int verify_misses = 1;
+	// Only clusters called a hand may start one (the thesis); false: any
+	// candidate may, and the start rule prefers those called a hand.
+	bool start_only_hands = true;
+	// The region classified: the cluster's box grown by this fraction per side.
+	double box_margin = 0.0;
+	// Classify the region in the frame as captured rather than at processing size.
+	bool source_resolution = false;
+};
+
+// The pipeline configuration of the thesis' three prototypes.
+enum class Mode { T, DT, DTL };
+const char *mode_name(Mode m);
+// "T", "DT" or "DTL"; false with *error otherwise.
+bool parse_mode(std::string_view name, Mode &out, std::string *error);
 
 enum class Preset { Thesis, Default };
 
 struct Config {
 	Preset preset = Preset::Thesis;
+	Mode mode = Mode::T;      // set by the tools' --mode, not by --set
 	int processing_width = 0; // resize frames to this width before tracking; 0 = as is
 	FaceConfig face;
 	SkinConfig skin;
 	BackgroundConfig background;
 	ClusterConfig clusters;
 	TrackingConfig tracking;
+	DetectionConfig detection;
 
 	static Config thesis();
 	static Config defaults();

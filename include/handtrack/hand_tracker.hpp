@@ -42,12 +42,19 @@ public:
 	// Starts hands without a hypothesis from the candidate clusters, by the
 	// configured rule. face: the face zone this frame, if a face is known.
 	// moving: per cluster, its pixels in the raw foreground (may be null).
+	// hand_scores: per cluster, the detector's hand score (DT; may be null):
+	// the FaceSides rule then weighs each candidate by it.
 	void initialise(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 			const std::vector<int> &candidates, const cv::Size &frame,
-			const FaceZone *face, const std::vector<int> *moving = nullptr);
+			const FaceZone *face, const std::vector<int> *moving = nullptr,
+			const std::vector<float> *hand_scores = nullptr);
 	// The per-hand estimates after this frame's update and initialise.
 	void report(const Association &a, FrameResult &out) const;
 	void reset();
+	// Drops a hand's hypothesis (the detector called its cluster no hand); it
+	// reports its last position as lost until a candidate restarts it.
+	void lose(Side s);
+	bool active(Side s) const { return hands_[index(s)].active; }
 
 	// The thesis' initial rule: the cluster nearest the image's bottom-left
 	// corner is RIGHT, the one nearest the bottom-right is LEFT. Returns the
@@ -65,6 +72,7 @@ private:
 		cv::Point2d prev[2]; // centres at t-1 and t-2
 		int history = 0;     // centres known (0, 1, 2+)
 		int missed = 0;
+		bool started_now = false; // by initialise, since the last update
 		std::vector<cv::Point> hull;
 		bool ever = false;
 		cv::Mat templ; // grey patch of the hand, last seen on its own
@@ -83,7 +91,8 @@ private:
 	// The FaceSides rule; fills ellipses for the hands it starts.
 	void start_by_face_sides(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 				 const std::vector<int> &candidates, const cv::Size &frame,
-				 const FaceZone *face, const std::vector<int> *moving);
+				 const FaceZone *face, const std::vector<int> *moving,
+				 const std::vector<float> *hand_scores);
 	void take(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels);
 	static void cluster_hull(const Cluster &c, const cv::Mat &labels,
 				 std::vector<cv::Point> &hull, std::vector<cv::Point> &scratch);

@@ -1,0 +1,88 @@
+// Stage: the hand/non-hand feature vector of one image region (ALGORITHM.md
+// section 2, thesis section 5.2).
+// Input: a BGR image and a rectangle in it (a cluster's bounding box, a dataset
+// crop). Output: a row of floats.
+// Steps: crop -> greyscale -> Gaussian blur (so that resizing does not alias)
+// -> resize to 40x30 (width x height) -> LBP -> the feature form.
+// Skin filtering: codes count only at skin pixels of the 40x30 patch. Skin is a
+// fixed colour rule on the resized colour patch (YCrCb, Cr in [133, 173] and
+// Cb in [77, 127], Chai and Ngan 1999), the same in training and in the
+// tracker, so a model sees the same features in both.
+// State: scratch images, allocated on first use at the fixed patch size; the
+// steady state allocates nothing. Cost: one resize, one 40x30 LBP, one pass.
+#pragma once
+
+#include "handtrack/lbp.hpp"
+
+#include <opencv2/core.hpp>
+
+#include <array>
+#include <string>
+#include <string_view>
+
+namespace handtrack
+{
+
+// The thesis' three forms, plus the forms tried to go past it.
+enum class FeatureForm {
+	Image,  // the 1,200 codes, row-major; a non-skin code is 0 when filtering
+	Local,  // 2x2 regions x 256 bins = 1,024, each region normalised to sum 1
+	Global, // 256 bins normalised to sum 1
+};
+std::string_view to_string(FeatureForm f);
+bool parse_feature_form(std::string_view name, FeatureForm &out);
+
+struct FeatureSpec {
+	LbpVariant lbp = LbpVariant::Extended;
+	FeatureForm form = FeatureForm::Global;
+	bool skin_filter = true;
+	bool operator==(const FeatureSpec &) const = default;
+};
+
+constexpr int kPatchWidth = 40;
+constexpr int kPatchHeight = 30;
+
+// The fixed skin colour rule above over a whole BGR image: mask 255 at skin.
+// Shared by the feature extractor and the dataset's skin-coloured negatives.
+void skin_rule_mask(const cv::Mat &bgr, cv::Mat &mask);
+
+// Length of the feature vector of a spec.
+int feature_length(const FeatureSpec &spec);
+// "elbp-global-skin" style name, for tables and logs.
+std::string describe(const FeatureSpec &spec);
+
+class FeatureExtractor
+{
+public:
+	explicit FeatureExtractor(const FeatureSpec &spec);
+	const FeatureSpec &spec() const { return spec_; }
+	int length() const { return feature_length(spec_); }
+
+	// Writes length() floats to out. bgr: CV_8UC3. box is clipped to the
+	// image; an empty clipped box gives all zeros and returns false.
+	// The blur before the resize has sigma 0.5 x sqrt(s^2 - 1) source pixels
+	// per axis, s the downscale factor (crop / patch size); no blur where the
+	// crop is not larger than the patch, so a 40x30 crop is used as it is.
+	bool compute(const cv::Mat &bgr, const cv::Rect &box, float *out);
+
+	// The 40x30 intermediate images of the last compute(), for tests.
+	const cv::Mat &patch_grey() const { return grey_; }
+	const cv::Mat &patch_skin() const { return skin_; }
+	const cv::Mat &patch_codes() const { return codes_; }
+	// Where each scratch image's pixels are, for the test that the steady
+	// state reuses them (a moved pointer is a reallocation).
+	std::array<const uchar *, 7> scratch_data() const
+	{
+		return {colour_.data, grey_full_.data, blurred_.data, grey_.data,
+			ycrcb_.data,  skin_.data,      codes_.data};
+	}
+
+private:
+	FeatureSpec spec_;
+	// grey_full_ and blurred_ are capacity buffers for the crop-sized
+	// images: each call uses a top-left view of them, so they grow only when
+	// a crop is larger than any before. The others are 40x30.
+	cv::Mat colour_, grey_full_, blurred_, grey_, ycrcb_, skin_, codes_;
+};
+
+} // namespace handtrack
