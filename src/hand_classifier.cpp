@@ -20,7 +20,6 @@ constexpr int kFormatVersion = 1;
 
 // Small leaves, as in Breiman's forests (grown nearly to purity); 2 rather
 // than 1 so that a node with one sample is not split again.
-constexpr int kMinSampleCount = 2;
 
 } // namespace
 
@@ -134,6 +133,10 @@ bool check_spec(const ClassifierSpec &spec, std::string *error)
 		if (spec.depth < 1)
 			return fail(error, "classifier depth is " + std::to_string(spec.depth) +
 						   ", must be >= 1");
+		if (spec.min_samples < 1)
+			return fail(error, "classifier min_samples is " +
+						   std::to_string(spec.min_samples) +
+						   " (at least 1)");
 		if (spec.split_variables < 1)
 			return fail(error, "classifier split_variables is " +
 						   std::to_string(spec.split_variables) +
@@ -181,7 +184,7 @@ cv::Ptr<cv::ml::RTrees> train_forest(const ClassifierSpec &spec, const cv::Mat &
 {
 	auto forest = cv::ml::RTrees::create();
 	forest->setMaxDepth(spec.depth); // OpenCV clips to 25 (see the header)
-	forest->setMinSampleCount(kMinSampleCount);
+	forest->setMinSampleCount(spec.min_samples);
 	forest->setRegressionAccuracy(0.0f);
 	forest->setUseSurrogates(false); // no missing values in feature rows
 	forest->setPriors(cv::Mat());
@@ -425,7 +428,7 @@ bool HandClassifier::save(const std::string &path, std::string *error) const
 		   << "{";
 		fs << "kind" << std::string(to_string(s.kind));
 		fs << "trees" << s.trees << "depth" << s.depth;
-		fs << "split_variables" << s.split_variables;
+		fs << "split_variables" << s.split_variables << "min_samples" << s.min_samples;
 		fs << "svm_folds" << s.svm_folds << "svm_grid_samples" << s.svm_grid_samples;
 		// FileStorage has no unsigned type; the bits survive the cast.
 		fs << "seed" << int(s.seed);
@@ -523,6 +526,7 @@ bool read_header(const cv::FileNode &h, const std::string &where, Model &out, in
 	if (!read_int(cn, cw, "trees", out.spec.trees, error) ||
 	    !read_int(cn, cw, "depth", out.spec.depth, error) ||
 	    !read_int(cn, cw, "split_variables", out.spec.split_variables, error) ||
+	    !read_int(cn, cw, "min_samples", out.spec.min_samples, error) ||
 	    !read_int(cn, cw, "svm_folds", out.spec.svm_folds, error) ||
 	    !read_int(cn, cw, "svm_grid_samples", out.spec.svm_grid_samples, error) ||
 	    !read_int(cn, cw, "seed", seed, error))

@@ -101,6 +101,31 @@ TEST(ConfigTest, BadValuesNameThemselves)
 	ASSERT_TRUE(c.set("skin.threshold", "255", &error));
 	EXPECT_FALSE(c.validate(&error));
 	EXPECT_EQ(error, "skin.threshold = 255 is out of range [0, 254]");
+
+	Config d = Config::defaults();
+	ASSERT_TRUE(d.set("detection.threshold", "1.5", &error));
+	EXPECT_FALSE(d.validate(&error));
+	EXPECT_EQ(error, "detection.threshold = 1.5 is out of range [0, 1]");
+}
+
+TEST(ConfigTest, ModesAndTheDetectionPhaseOfEachPreset)
+{
+	handtrack::Mode m = handtrack::Mode::T;
+	std::string error;
+	ASSERT_TRUE(handtrack::parse_mode("DT", m, &error));
+	EXPECT_EQ(m, handtrack::Mode::DT);
+	EXPECT_STREQ(handtrack::mode_name(handtrack::Mode::DTL), "DTL");
+	EXPECT_FALSE(handtrack::parse_mode("dt", m, &error));
+	EXPECT_EQ(error, "unknown mode 'dt' (expected T, DT or DTL)");
+	// The thesis: only clusters called hands start one, and every frame's check
+	// may drop a hand; the default ranks by the detector instead.
+	const Config t = Config::thesis(), d = Config::defaults();
+	EXPECT_TRUE(t.detection.start_only_hands);
+	EXPECT_EQ(t.detection.verify_every, 1);
+	EXPECT_EQ(t.detection.verify_misses, 1);
+	EXPECT_FALSE(d.detection.start_only_hands);
+	EXPECT_EQ(d.detection.verify_misses, 0);
+	EXPECT_EQ(t.mode, handtrack::Mode::T);
 }
 
 // Every line describe() prints can be set back by name to the same value.

@@ -194,6 +194,40 @@ TEST_F(DaemonTest, NoDropReportsEveryFrameWithinTenPixelsOfTheTruth)
 	}
 }
 
+TEST_F(DaemonTest, DetectionModeTracksAndSaysSo)
+{
+	// DT with the shipped model, the same frames through the same tracker in this
+	// process: the daemon's reports are that tracker's, and say "DT".
+	auto d = start({"--source", "synthetic:basic", "--frames", "30", "--no-drop", "--mode",
+			"DT", "--wait-clients", "1"});
+	auto c = connect();
+	ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+	const std::vector<json> reports = hands_of(c->rest());
+	EXPECT_EQ(d->wait(), 0) << d->log();
+	ASSERT_EQ(reports.size(), 30u);
+	Config config = Config::defaults();
+	config.mode = Mode::DT;
+	std::string error;
+	auto tracker = Tracker::create(config, &error);
+	ASSERT_TRUE(tracker) << error;
+	SyntheticScene scene("basic");
+	cv::Mat frame;
+	SceneTruth truth;
+	for (const json &r : reports) {
+		EXPECT_EQ(r["mode"], "DT");
+		scene.render(r["frame"].get<int>(), frame, truth);
+		const FrameResult mine = tracker->process(frame);
+		for (Side s : kSides) {
+			const json &h = r[side_name(s)];
+			EXPECT_EQ(h["state"], state_name(mine.hands[index(s)].state)) << r.dump();
+			if (h.contains("x")) {
+				EXPECT_NEAR(h["x"].get<double>(), mine.hands[index(s)].ellipse.cx,
+					    0.05 + 1e-9); // reports carry 0.1 px
+			}
+		}
+	}
+}
+
 TEST_F(DaemonTest, PacedAtTheSourceFrameRate)
 {
 	// 30 fps: frame k is handed on no earlier than its slot in the schedule.
@@ -527,6 +561,9 @@ TEST_F(DaemonTest, BadOptionsNameTheValue)
 		{{"--source", "file:/no/such.mp4"}, 1, "/no/such.mp4"},
 		{{"--source", "synthetic:nosuch"}, 1, "nosuch"},
 		{{"--bogus"}, 2, "--bogus"},
+		{{"--mode", "DT", "--set", "detection.model=/no/model.yml.gz"},
+		 1,
+		 "/no/model.yml.gz"},
 	};
 	for (const Case &c : cases) {
 		Daemon d(socket_, c.args, dir_.path() + "/bad.log");

@@ -217,6 +217,50 @@ TEST(EvalTool, RealClipScoresAsLabelled)
 		EXPECT_TRUE(fs::is_regular_file(report / file)) << report / file;
 }
 
+TEST(EvalTool, DetectionModeWithANeutralDetectorScoresAsTracking)
+{
+	// DT whose detector neither gates, nor drops, nor weighs (boost 1) must track
+	// exactly as T: the detection plumbing itself changes nothing. The default
+	// DT, which does weigh, runs and says so.
+	const fs::path eval = data_dir() / "eval";
+	if (!fs::is_directory(eval))
+		GTEST_SKIP() << "real data not found at " << eval << "; set HANDTRACK_DATA";
+	const TempDir tmp;
+	ASSERT_FALSE(tmp.path().empty()) << "cannot create a temporary directory";
+	auto scores = [&](const std::vector<std::string> &extra, const std::string &name) {
+		std::vector<std::string> args = {"eval",
+						 "--clips",
+						 eval.string(),
+						 "--clip",
+						 kClip,
+						 "--json",
+						 (tmp.path() / name).string()};
+		args.insert(args.end(), extra.begin(), extra.end());
+		const ToolResult r = run_tool(args, tmp.path());
+		EXPECT_EQ(r.exit_code, 0) << r.err;
+		nlohmann::json j;
+		EXPECT_NO_THROW(j = nlohmann::json::parse(read_text(tmp.path() / name)));
+		return j;
+	};
+	const nlohmann::json t = scores({"--mode", "T"}, "t.json");
+	const nlohmann::json neutral =
+		scores({"--mode", "DT", "--set", "detection.start_only_hands=false", "--set",
+			"detection.verify_misses=0", "--set", "tracking.init_hand_boost=1"},
+		       "neutral.json");
+	EXPECT_EQ(neutral.at("mode"), "DT");
+	EXPECT_EQ(neutral.at("clips"), t.at("clips"));
+	const nlohmann::json dt = scores({"--mode", "DT"}, "dt.json");
+	EXPECT_EQ(dt.at("mode"), "DT");
+	ASSERT_EQ(dt.at("clips").size(), 1u);
+	EXPECT_EQ(dt.at("clips")[0].at("right").at("evaluated"),
+		  t.at("clips")[0].at("right").at("evaluated"));
+
+	const ToolResult dtl =
+		run_tool({"eval", "--mode", "DTL", "--clips", eval.string()}, tmp.path());
+	EXPECT_NE(dtl.exit_code, 0);
+	EXPECT_NE(dtl.err.find("not available yet"), std::string::npos) << dtl.err;
+}
+
 TEST(EvalTool, AcceptsAnEmptyClipList)
 {
 	const TempDir tmp;

@@ -17,6 +17,8 @@
 #include <memory>
 #include <sstream>
 
+#include <unistd.h>
+
 namespace fs = std::filesystem;
 
 namespace handtrack
@@ -34,7 +36,8 @@ int fail(const std::string &message)
 struct TrainOptions {
 	std::string data, out;
 	std::string classifier = "rf", lbp = "elbp", features = "global", skin = "on";
-	int trees = 100, depth = 50, split_variables = 64;
+	int trees = 100, depth = 50, split_variables = 64, min_samples = 2;
+	int svm_folds = 5, svm_grid_samples = 3000;
 	Augmentation augment;
 	unsigned seed = 1;
 };
@@ -85,6 +88,38 @@ bool parse_spec(const TrainOptions &o, FeatureSpec &f, ClassifierSpec &c, std::s
 	c.trees = o.trees;
 	c.depth = o.depth;
 	c.split_variables = o.split_variables;
+	c.min_samples = o.min_samples;
+	c.svm_folds = o.svm_folds;
+	c.svm_grid_samples = o.svm_grid_samples;
+	const TrainOptions defaults;
+	if (c.kind == ClassifierKind::Svm &&
+	    (o.trees != defaults.trees || o.depth != defaults.depth ||
+	     o.split_variables != defaults.split_variables ||
+	     o.min_samples != defaults.min_samples)) {
+		error = "--trees, --depth, --split-variables and --min-samples are for "
+			"--classifier rf";
+		return false;
+	}
+	if (c.kind == ClassifierKind::RandomForest &&
+	    (o.svm_folds != defaults.svm_folds ||
+	     o.svm_grid_samples != defaults.svm_grid_samples)) {
+		error = "--svm-folds and --svm-grid-samples are for --classifier svm";
+		return false;
+	}
+	const auto ends_with = [&](const std::string &suffix) {
+		return o.out.size() > suffix.size() &&
+		       o.out.compare(o.out.size() - suffix.size(), suffix.size(), suffix) == 0;
+	};
+	if (!ends_with(".yml") && !ends_with(".yml.gz")) {
+		error = "--out '" + o.out + "': a model file ends in .yml or .yml.gz";
+		return false;
+	}
+	// Found now, not after minutes of training.
+	const fs::path dir = fs::absolute(fs::path(o.out)).parent_path();
+	if (!fs::is_directory(dir) || ::access(dir.c_str(), W_OK) != 0) {
+		error = "--out '" + o.out + "': cannot write into '" + dir.string() + "'";
+		return false;
+	}
 	c.seed = o.seed;
 	return true;
 }
@@ -152,11 +187,27 @@ int train_command(const TrainOptions &o)
 	return 0;
 }
 
+// A ratio with nothing to count (no hand held out, nothing called a hand) is
+// undefined: null in JSON, "n/a" in print, never a 0 that looks like a score.
+nlohmann::json ratio_json(int num, int den)
+{
+	return den ? nlohmann::json(double(num) / den) : nlohmann::json(nullptr);
+}
+
+std::string ratio_text(int num, int den)
+{
+	char buf[32];
+	if (!den)
+		return "n/a";
+	std::snprintf(buf, sizeof buf, "%.4f", double(num) / den);
+	return buf;
+}
+
 nlohmann::json score_json(const DetectionScore &s)
 {
-	return {{"accuracy", s.accuracy()},
-		{"precision", s.precision()},
-		{"recall", s.recall()},
+	return {{"accuracy", ratio_json(s.tp + s.tn, s.total())},
+		{"precision", ratio_json(s.tp, s.tp + s.fp)},
+		{"recall", ratio_json(s.tp, s.tp + s.fn)},
 		{"tp", s.tp},
 		{"fp", s.fp},
 		{"tn", s.tn},
@@ -187,8 +238,12 @@ int detect_eval_command(const EvalOptions &o)
 	std::printf("                 predicted hand  predicted not\n");
 	std::printf("  hand           %14d  %13d\n", s.tp, s.fn);
 	std::printf("  not hand       %14d  %13d\n", s.fp, s.tn);
-	std::printf("accuracy %.4f  precision %.4f  recall %.4f\n", s.accuracy(), s.precision(),
-		    s.recall());
+	std::printf("accuracy %s  precision %s  recall %s\n",
+		    ratio_text(s.tp + s.tn, s.total()).c_str(),
+		    ratio_text(s.tp, s.tp + s.fp).c_str(), ratio_text(s.tp, s.tp + s.fn).c_str());
+	if (s.total() == 0)
+		std::fprintf(stderr, "handtrack: warning: the held-out split of %s is empty\n",
+			     o.data.c_str());
 	if (!o.json.empty()) {
 		std::ofstream f(o.json);
 		if (!(f << score_json(s).dump(2) << "\n"))
@@ -500,6 +555,17 @@ void add_detect_commands(CLI::App &app)
 			    "Random forest: variables tried per split")
 		->capture_default_str()
 		->check(CLI::Range(1, 100000));
+	s.train->add_option("--min-samples", t.min_samples,
+			    "Random forest: fewest rows a node needs to be split")
+		->capture_default_str()
+		->check(CLI::Range(1, 100000));
+	s.train->add_option("--svm-folds", t.svm_folds, "SVM: folds of the grid search")
+		->capture_default_str()
+		->check(CLI::Range(2, 20));
+	s.train->add_option("--svm-grid-samples", t.svm_grid_samples,
+			    "SVM: training rows in the cross-validated grid search")
+		->capture_default_str()
+		->check(CLI::Range(50, 1000000));
 	s.train->add_flag("--mirror", t.augment.mirror,
 			  "Add a left-right mirrored copy of each sample");
 	s.train->add_option("--degraded", t.augment.degraded,

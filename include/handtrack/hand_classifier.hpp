@@ -32,6 +32,10 @@ struct ClassifierSpec {
 	int trees = 100;
 	int depth = 50;
 	int split_variables = 64; // clipped to the feature length
+	// A node with fewer training rows than this is not split: the model's size
+	// (a forest of full-depth trees on 30,000 rows is megabytes) for a little
+	// accuracy.
+	int min_samples = 2;
 	// SVM (RBF): C and gamma by k-fold cross-validated grid search on at most
 	// svm_grid_samples training rows, then trained on all rows.
 	int svm_folds = 5;
