@@ -336,6 +336,8 @@ TEST_F(ProtocolSchemaTest, EveryMessageConforms)
 	expect_conforms(handtrack::hands_report(frame_with_face(), context()));
 	expect_conforms(handtrack::hands_report(frame_without_face(), context()));
 	expect_conforms(handtrack::hands_report(FrameResult{}, context()));
-	expect_conforms(handtrack::status_message(handtrack::StatusInfo{}));
+	handtrack::StatusInfo status;
+	status.mode = "DT"; // the daemon always names its mode; the schema lists them
+	expect_conforms(handtrack::status_message(status));
 	expect_conforms(handtrack::error_message("empty request"));
 }

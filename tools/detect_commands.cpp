@@ -52,6 +52,7 @@ struct CompareOptions {
 	// The SVM grid search here runs 36 times: a smaller sample and fewer folds
 	// than `train` uses keep the whole table under half an hour on 2 cores.
 	int svm_grid_samples = 1500, svm_folds = 3;
+	std::string resume; // a previous run's --json: its rows are taken, not retrained
 };
 
 struct State {
@@ -325,6 +326,86 @@ std::string row_name(const ClassifierSpec &c, const FeatureSpec &f)
 	       describe(f);
 }
 
+std::string seconds_text(double seconds)
+{
+	char buf[32];
+	if (seconds < 0)
+		return "-"; // resumed from a run that did not record it
+	std::snprintf(buf, sizeof buf, "%.1f", seconds);
+	return buf;
+}
+
+// Spearman's rank correlation of two rankings without ties (1 = the same order).
+double spearman(const std::vector<int> &a, const std::vector<int> &b)
+{
+	const double n = double(a.size());
+	double d2 = 0.0;
+	for (size_t i = 0; i < a.size(); ++i)
+		d2 += double(a[i] - b[i]) * double(a[i] - b[i]);
+	return 1.0 - 6.0 * d2 / (n * (n * n - 1.0));
+}
+
+// Where our ranking of the 36 agrees with the thesis' and where it differs: the
+// mean accuracy of each level of each factor, ours beside the thesis' (its
+// estimated probability of a correct prediction), and the rank correlation.
+void write_factor_summary(std::ostringstream &o, const std::vector<CompareRow> &rows,
+			  std::map<int, int> &our_rank)
+{
+	struct Level {
+		std::string factor, level;
+		std::function<bool(const CompareRow &)> has;
+	};
+	using C = ClassifierKind;
+	using F = FeatureForm;
+	using L = LbpVariant;
+	const std::vector<Level> levels = {
+		{"classifier", "RF",
+		 [](const CompareRow &r) { return r.classifier.kind == C::RandomForest; }},
+		{"classifier", "SVM",
+		 [](const CompareRow &r) { return r.classifier.kind == C::Svm; }},
+		{"skin filter", "on", [](const CompareRow &r) { return r.features.skin_filter; }},
+		{"skin filter", "off", [](const CompareRow &r) { return !r.features.skin_filter; }},
+		{"features", "global",
+		 [](const CompareRow &r) { return r.features.form == F::Global; }},
+		{"features", "local",
+		 [](const CompareRow &r) { return r.features.form == F::Local; }},
+		{"features", "image",
+		 [](const CompareRow &r) { return r.features.form == F::Image; }},
+		{"LBP", "olbp", [](const CompareRow &r) { return r.features.lbp == L::Original; }},
+		{"LBP", "elbp", [](const CompareRow &r) { return r.features.lbp == L::Extended; }},
+		{"LBP", "ulbp", [](const CompareRow &r) { return r.features.lbp == L::Uniform; }},
+	};
+	o << "\n## Ours against the thesis, factor by factor\n\n"
+	  << "Mean over the combinations with that level (12 or 18 of the 36).\n\n"
+	  << "| factor | level | our mean accuracy | thesis mean |\n| --- | --- | --- | --- |\n";
+	char buf[160];
+	for (const Level &l : levels) {
+		double ours = 0.0, theirs = 0.0;
+		int n = 0;
+		for (const CompareRow &r : rows)
+			if (r.thesis_rank && l.has(r)) {
+				ours += r.score.accuracy();
+				theirs += r.thesis_value;
+				++n;
+			}
+		std::snprintf(buf, sizeof buf, "| %s | %s | %.4f | %.4f |\n", l.factor.c_str(),
+			      l.level.c_str(), ours / n, theirs / n);
+		o << buf;
+	}
+	std::vector<int> a, b;
+	std::string top;
+	for (size_t i = 0; i < rows.size(); ++i)
+		if (rows[i].thesis_rank) {
+			a.push_back(our_rank[int(i)]);
+			b.push_back(rows[i].thesis_rank);
+		}
+	std::snprintf(buf, sizeof buf,
+		      "\nSpearman's rank correlation between our order of the 36 and the thesis': "
+		      "%.3f.\n",
+		      spearman(a, b));
+	o << buf;
+}
+
 void write_markdown(const std::string &path, const CompareOptions &options, const PatchSet &set,
 		    const std::vector<CompareRow> &rows, std::string &error)
 {
@@ -374,17 +455,18 @@ void write_markdown(const std::string &path, const CompareOptions &options, cons
 		const CompareRow &r = rows[i];
 		if (r.thesis_rank == 0)
 			continue;
-		std::snprintf(
-			buf, sizeof buf,
-			"| %s | %s | %s | %s | %.4f | %.4f | %.4f | %d | %.3f | %d | %.1f |\n",
-			r.classifier.kind == ClassifierKind::RandomForest ? "RF" : "SVM",
-			r.features.skin_filter ? "on" : "off",
-			std::string(to_string(r.features.form)).c_str(),
-			std::string(to_string(r.features.lbp)).c_str(), r.score.accuracy(),
-			r.score.precision(), r.score.recall(), our_rank[int(i)], r.thesis_value,
-			r.thesis_rank, r.seconds);
+		std::snprintf(buf, sizeof buf,
+			      "| %s | %s | %s | %s | %.4f | %.4f | %.4f | %d | %.3f | %d | %s |\n",
+			      r.classifier.kind == ClassifierKind::RandomForest ? "RF" : "SVM",
+			      r.features.skin_filter ? "on" : "off",
+			      std::string(to_string(r.features.form)).c_str(),
+			      std::string(to_string(r.features.lbp)).c_str(), r.score.accuracy(),
+			      r.score.precision(), r.score.recall(), our_rank[int(i)],
+			      r.thesis_value, r.thesis_rank, seconds_text(r.seconds).c_str());
 		o << buf;
 	}
+	if (order.size() == thesis_table().size())
+		write_factor_summary(o, rows, our_rank);
 	bool extras = false;
 	for (const CompareRow &r : rows)
 		extras |= r.thesis_rank == 0;
@@ -396,10 +478,10 @@ void write_markdown(const std::string &path, const CompareOptions &options, cons
 			if (r.thesis_rank)
 				continue;
 			std::snprintf(buf, sizeof buf,
-				      "| %s | %.4f | %.4f | %.4f | %d | %d | %d | %d | %.1f |\n",
+				      "| %s | %.4f | %.4f | %.4f | %d | %d | %d | %d | %s |\n",
 				      r.name.c_str(), r.score.accuracy(), r.score.precision(),
 				      r.score.recall(), r.score.tp, r.score.fp, r.score.tn,
-				      r.score.fn, r.seconds);
+				      r.score.fn, seconds_text(r.seconds).c_str());
 			o << buf;
 		}
 	}
@@ -468,15 +550,30 @@ int detect_compare_command(const CompareOptions &o)
 	if (!load_set(o.data, set, progress, error))
 		return fail(error);
 	std::vector<CompareRow> rows = compare_rows(o.thesis_only, o.svm_grid_samples, o.svm_folds);
-	// Feature rows are shared by every row with the same spec.
+	std::map<std::string, nlohmann::json> resumed;
+	if (!o.resume.empty()) {
+		std::ifstream in(o.resume);
+		nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+		if (!in || j.is_discarded() || !j.is_array())
+			return fail("--resume '" + o.resume + "': not a detect-compare JSON file");
+		for (const nlohmann::json &e : j) {
+			if (!e.is_object() || !e.contains("name") || !e["name"].is_string())
+				return fail("--resume '" + o.resume + "': an entry without a name");
+			for (const char *k : {"tp", "fp", "tn", "fn"})
+				if (!e.contains(k) || !e[k].is_number_integer())
+					return fail("--resume '" + o.resume +
+						    "': " + e["name"].get<std::string>() +
+						    " has no integer " + k);
+			resumed[e["name"].get<std::string>()] = e;
+		}
+	}
+
+	// Feature rows are shared by every row with the same spec and augmentation.
 	std::map<std::string, std::pair<FeatureRows, FeatureRows>> cache;
-	for (size_t i = 0; i < rows.size(); ++i) {
-		CompareRow &r = rows[i];
+	auto train_row = [&](CompareRow &r, const std::string &tag) {
 		const std::string key = describe(r.features) + "+" +
 					std::to_string(r.augment.mirror) + "+" +
 					std::to_string(r.augment.degraded);
-		const std::string tag = "[" + std::to_string(i + 1) + "/" +
-					std::to_string(rows.size()) + "] " + r.name;
 		if (!cache.count(key)) {
 			auto &[train, test] = cache[key];
 			auto fp = [&](double f) {
@@ -485,7 +582,7 @@ int detect_compare_command(const CompareOptions &o)
 			};
 			if (!extract_rows(set, false, r.features, r.augment, train, &error, fp) ||
 			    !extract_rows(set, true, r.features, Augmentation{}, test, &error, fp))
-				return fail(error);
+				return false;
 		}
 		const auto &[train, test] = cache[key];
 		const auto started = std::chrono::steady_clock::now();
@@ -496,16 +593,35 @@ int detect_compare_command(const CompareOptions &o)
 						std::to_string(int(f * 100)) + " %");
 			},
 			&error);
-		if (!model)
-			return fail(r.name + ": " + error);
+		if (!model) {
+			error = r.name + ": " + error;
+			return false;
+		}
 		r.seconds =
 			std::chrono::duration<double>(std::chrono::steady_clock::now() - started)
 				.count();
 		r.score = score_rows(*model, test);
 		progress.done();
-		std::printf("%-60s accuracy %.4f precision %.4f recall %.4f (%.1f s)\n",
+		return true;
+	};
+
+	for (size_t i = 0; i < rows.size(); ++i) {
+		CompareRow &r = rows[i];
+		const std::string tag = "[" + std::to_string(i + 1) + "/" +
+					std::to_string(rows.size()) + "] " + r.name;
+		if (const auto it = resumed.find(r.name); it != resumed.end()) {
+			const nlohmann::json &e = it->second;
+			r.score = DetectionScore{e["tp"].get<int>(), e["fp"].get<int>(),
+						 e["tn"].get<int>(), e["fn"].get<int>()};
+			r.seconds = e.contains("seconds") && e["seconds"].is_number()
+					    ? e["seconds"].get<double>()
+					    : -1.0;
+		} else if (!train_row(r, tag)) {
+			return fail(error);
+		}
+		std::printf("%-60s accuracy %.4f precision %.4f recall %.4f (%s s)\n",
 			    r.name.c_str(), r.score.accuracy(), r.score.precision(),
-			    r.score.recall(), r.seconds);
+			    r.score.recall(), seconds_text(r.seconds).c_str());
 		std::fflush(stdout);
 		if (!o.markdown.empty()) {
 			// Rewritten after each row, so a long run shows its progress.
@@ -521,6 +637,8 @@ int detect_compare_command(const CompareOptions &o)
 			nlohmann::json e = score_json(r.score);
 			e["name"] = r.name;
 			e["thesis_rank"] = r.thesis_rank;
+			if (r.seconds >= 0)
+				e["seconds"] = r.seconds;
 			j.push_back(e);
 		}
 		std::ofstream f(o.json);
@@ -591,6 +709,8 @@ void add_detect_commands(CLI::App &app)
 	s.compare->add_option("--markdown", c.markdown, "Write the table to this file");
 	s.compare->add_option("--json", c.json, "Write the scores as JSON to this file");
 	s.compare->add_flag("--thesis-only", c.thesis_only, "Only the thesis' 36 combinations");
+	s.compare->add_option("--resume", c.resume,
+			      "Take the rows of this earlier --json instead of retraining them");
 	s.compare
 		->add_option("--svm-grid-samples", c.svm_grid_samples,
 			     "SVM: rows in the cross-validated grid search")
