@@ -539,6 +539,10 @@ std::vector<CompareRow> compare_rows(bool thesis_only, int svm_grid_samples, int
 	      Augmentation{true, 2});
 	extra("RF olbp-local-skin, mirrored + 2 degraded copies", olbp_local, ClassifierSpec{},
 	      Augmentation{true, 2});
+	ClassifierSpec shipped;
+	shipped.min_samples = 10;
+	extra("RF elbp-global-skin, mirrored + 2 degraded copies, nodes of 10+ rows (shipped)",
+	      elbp, shipped, Augmentation{true, 2});
 	return rows;
 }
 
