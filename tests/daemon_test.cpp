@@ -249,10 +249,7 @@ TEST_F(DaemonTest, PacedAtTheSourceFrameRate)
 
 TEST_F(DaemonTest, RealClipMatchesTheSameTrackerInProcess)
 {
-	const char *env = std::getenv("HANDTRACK_DATA");
-	const fs::path data =
-		env ? fs::path(env) : fs::path(HANDTRACK_SOURCE_DIR) / "../shared/data";
-	const fs::path clip = data / "eval/clips/slp_soup.mp4";
+	const fs::path clip = data_dir() / "eval/clips/slp_soup.mp4";
 	if (!fs::exists(clip))
 		GTEST_SKIP() << "real clip absent: " << clip << " (set HANDTRACK_DATA)";
 	auto d = start({"--source", "file:" + clip.string(), "--fast", "--no-drop",

@@ -35,6 +35,7 @@ namespace fs = std::filesystem;
 namespace
 {
 
+using handtrack::test::data_dir;
 using handtrack::test::TempDir;
 
 // How much of the real data the small folder links to. The first names in sorted order of
@@ -47,14 +48,6 @@ constexpr int kDigitFolders = 3; // 0, 1, 2; the other seven are empty
 constexpr int kDigitImages = 15;
 constexpr int kNegativeImages = 4;
 constexpr int kTrees = 10;
-
-// $HANDTRACK_DATA, else the shared data beside the source tree (as eval_tool_test.cpp).
-fs::path data_dir()
-{
-	if (const char *env = std::getenv("HANDTRACK_DATA"))
-		return env;
-	return fs::path(HANDTRACK_SOURCE_DIR) / "../shared/data";
-}
 
 std::string read_text(const fs::path &path)
 {

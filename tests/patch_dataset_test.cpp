@@ -3,6 +3,8 @@
 // what the test reads from the label files itself.
 #include "handtrack/patch_dataset.hpp"
 
+#include "daemon_harness.hpp"
+
 #include <gtest/gtest.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -22,38 +24,11 @@
 using namespace handtrack;
 namespace fs = std::filesystem;
 
+using handtrack::test::data_dir;
+using handtrack::test::TempDir;
+
 namespace
 {
-
-// $HANDTRACK_DATA, else the shared data beside the source tree (as daemon_test.cpp).
-fs::path data_dir()
-{
-	if (const char *env = std::getenv("HANDTRACK_DATA"))
-		return env;
-	return fs::path(HANDTRACK_SOURCE_DIR) / "../shared/data";
-}
-
-class TempDir
-{
-public:
-	TempDir()
-	{
-		std::string pattern =
-			(fs::temp_directory_path() / "handtrack_patches_XXXXXX").string();
-		if (mkdtemp(pattern.data()) != nullptr)
-			path_ = pattern;
-	}
-	~TempDir()
-	{
-		std::error_code ignored;
-		if (!path_.empty())
-			fs::remove_all(path_, ignored);
-	}
-	const fs::path &path() const { return path_; }
-
-private:
-	fs::path path_;
-};
 
 // The FNV-1a 32-bit test vectors of the reference implementation (isthe.com/chongo/tech/comp/
 // fnv): "" -> 0x811c9dc5, "a" -> 0xe40c292c, "foobar" -> 0xbf9cf968; and two source keys
@@ -79,12 +54,13 @@ TEST(PatchDatasetSplit, MissingHandsFolderIsAnError)
 {
 	TempDir dir;
 	ASSERT_FALSE(dir.path().empty());
-	fs::create_directories(dir.path() / "negatives");
+	fs::create_directories(fs::path(dir.path()) / "negatives");
 	PatchSet set;
 	set.samples.push_back({});
 	std::string error;
 	EXPECT_FALSE(build_patch_set(dir.path(), set, &error));
-	EXPECT_NE(error.find((dir.path() / "hands").string()), std::string::npos) << error;
+	EXPECT_NE(error.find((fs::path(dir.path()) / "hands").string()), std::string::npos)
+		<< error;
 	EXPECT_TRUE(set.samples.empty());
 }
 
@@ -332,7 +308,7 @@ TEST_F(PatchDatasetReal, DeterministicAndIndependentOfTheOtherFiles)
 	ASSERT_FALSE(dir.path().empty());
 	std::set<fs::path> chosen;
 	const auto link = [&](const fs::path &file) {
-		const fs::path to = dir.path() / file.lexically_relative(data_);
+		const fs::path to = fs::path(dir.path()) / file.lexically_relative(data_);
 		fs::create_directories(to.parent_path());
 		fs::create_symlink(fs::absolute(file), to);
 		chosen.insert(file.lexically_relative(data_));
@@ -357,7 +333,8 @@ TEST_F(PatchDatasetReal, DeterministicAndIndependentOfTheOtherFiles)
 	for (const char *name : {"baboon.jpg", "fruits.jpg", "leuvenA.jpg"})
 		link(data_ / "negatives" / name);
 	for (const char *split : {"train", "valid", "test"})
-		fs::create_directories(dir.path() / "hands/asl_letters" / split / "images");
+		fs::create_directories(fs::path(dir.path()) / "hands/asl_letters" / split /
+				       "images");
 
 	PatchSet first, second;
 	std::string error;
