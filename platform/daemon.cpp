@@ -161,12 +161,6 @@ int run_daemon(const DaemonOptions &options)
 	// First of all: a thread started before this (OpenCV's pool, say) would take the signal
 	// with its default action and kill the daemon without cleaning up.
 	SignalBlock signals;
-	if (options.config.mode == Mode::DTL) {
-		std::fprintf(stderr,
-			     "handtrackd: --mode DTL is not available yet: T (tracking) and DT "
-			     "(detection) are built; DTL comes with the learning phase\n");
-		return kExitUsage;
-	}
 	if (options.cv_threads >= 0)
 		cv::setNumThreads(options.cv_threads);
 	std::string error;

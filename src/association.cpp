@@ -15,6 +15,8 @@ void associate(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 	out.supported.assign(k, 0);
 	for (auto &s : out.shared)
 		s.assign(k, 0);
+	for (auto &m : out.moments)
+		m.assign(k, {});
 	if (!hypotheses[0] && !hypotheses[1])
 		return;
 
@@ -26,11 +28,10 @@ void associate(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 	// Per hypothesis and cluster: pixels inside its ellipse (rule 1), and
 	// pixels outside every ellipse for which it is the nearest (rule 2, which
 	// applies only if the cluster turns out to be supported).
-	std::array<std::vector<PixelMoments>, 2> in, nearest;
-	for (int h = 0; h < 2; ++h) {
+	std::array<std::vector<PixelMoments>, 2> &in = out.inside_moments;
+	std::array<std::vector<PixelMoments>, 2> &nearest = out.moments;
+	for (int h = 0; h < 2; ++h)
 		in[h].assign(k, {});
-		nearest[h].assign(k, {});
-	}
 	for (size_t ci = 0; ci < k; ++ci) {
 		const Cluster &c = clusters[ci];
 		for (int y = c.box.y; y < c.box.y + c.box.height; ++y) {
@@ -64,9 +65,13 @@ void associate(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 		int best = -1, best_n = 0;
 		for (size_t ci = 0; ci < k; ++ci) {
 			out.inside[h] += int(in[h][ci].n);
-			if (!out.supported[ci])
+			// From here moments[h][ci] holds both rules' pixels, or none.
+			if (!out.supported[ci]) {
+				out.moments[h][ci] = {};
 				continue;
-			const int n = int(in[h][ci].n + nearest[h][ci].n);
+			}
+			out.moments[h][ci].add(in[h][ci]);
+			const int n = int(out.moments[h][ci].n);
 			out.shared[h][ci] = n;
 			// Rule 3: the cluster sharing the most pixels; ties go to the first.
 			if (n > best_n) {
@@ -75,11 +80,23 @@ void associate(const cv::Mat &labels, const std::vector<Cluster> &clusters,
 			}
 		}
 		out.cluster[h] = best;
-		if (best >= 0) {
-			out.assigned[h] = in[h][best];
-			out.assigned[h].add(nearest[h][best]);
-		}
+		if (best >= 0)
+			out.assigned[h] = out.moments[h][best];
 	}
+}
+
+void Association::take(int h, int c)
+{
+	cluster[size_t(h)] = c;
+	assigned[size_t(h)] = moments[size_t(h)][size_t(c)];
+}
+
+void Association::sharing(int h, std::vector<int> &out) const
+{
+	out.clear();
+	for (size_t ci = 0; ci < shared[size_t(h)].size(); ++ci)
+		if (shared[size_t(h)][ci] > 0)
+			out.push_back(int(ci));
 }
 
 void unclaimed_clusters(const Association &a, std::vector<int> &out)

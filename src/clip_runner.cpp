@@ -86,6 +86,7 @@ bool run_source(const Config &config, const std::string &uri, ClipRun &out, std:
 		}
 		out.positions.push_back(p);
 		out.results.push_back(r);
+		out.stats = tracker->stats();
 		if (on_frame)
 			on_frame(long(out.positions.size()), total);
 	}

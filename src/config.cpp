@@ -72,6 +72,14 @@ Config Config::defaults()
 	c.detection.verify_misses = 0;
 	c.tracking.init_hand_boost = 4.0;
 	c.tracking.init_hand_threshold = 0.4;
+
+	// DTL: see ARCHITECTURE.md, "The learning phase (DTL)".
+	c.learning.source_resolution = true;
+	c.learning.max_region = 160;
+	c.learning.detector_decides = false;
+	c.learning.max_match_distance = 200;
+	c.learning.recover_min_votes = 6;
+	c.learning.recover_only_frames = 150;
 	return c;
 }
 
@@ -385,6 +393,32 @@ const std::vector<Field> &fields()
 		v.push_back(make_field(de, "box_margin", &Config::detection, &D::box_margin));
 		v.push_back(make_field(de, "source_resolution", &Config::detection,
 				       &D::source_resolution));
+		const std::string le = "learning.";
+		using L = LearningConfig;
+		v.push_back(make_field(le, "learn_every", &Config::learning, &L::learn_every));
+		v.push_back(make_field(le, "box_enlarge", &Config::learning, &L::box_enlarge));
+		v.push_back(make_field(le, "capacity", &Config::learning, &L::capacity));
+		v.push_back(make_field(le, "sift_features", &Config::learning, &L::sift_features));
+		v.push_back(make_field(le, "sift_contrast", &Config::learning, &L::sift_contrast));
+		v.push_back(make_field(le, "source_resolution", &Config::learning,
+				       &L::source_resolution));
+		v.push_back(make_field(le, "max_region", &Config::learning, &L::max_region));
+		v.push_back(make_field(le, "flann_trees", &Config::learning, &L::flann_trees));
+		v.push_back(make_field(le, "flann_checks", &Config::learning, &L::flann_checks));
+		v.push_back(make_field(le, "max_match_distance", &Config::learning,
+				       &L::max_match_distance));
+		v.push_back(make_field(le, "overlap_distance", &Config::learning,
+				       &L::overlap_distance));
+		v.push_back(make_field(le, "recover_min_votes", &Config::learning,
+				       &L::recover_min_votes));
+		v.push_back(make_field(le, "recover_only_frames", &Config::learning,
+				       &L::recover_only_frames));
+		v.push_back(make_field(le, "hold_moving_fraction", &Config::learning,
+				       &L::hold_moving_fraction));
+		v.push_back(make_field(le, "detector_decides", &Config::learning,
+				       &L::detector_decides));
+		v.push_back(
+			make_field(le, "max_candidates", &Config::learning, &L::max_candidates));
 		return v;
 	}();
 	return f;
@@ -487,6 +521,20 @@ bool Config::validate(std::string *error) const
 		{"detection.verify_every", double(detection.verify_every), 1, 1e6},
 		{"detection.verify_misses", double(detection.verify_misses), 0, 1e6},
 		{"detection.box_margin", detection.box_margin, 0, 2},
+		{"learning.learn_every", double(learning.learn_every), 1, 1e6},
+		{"learning.box_enlarge", learning.box_enlarge, 0, 4},
+		{"learning.capacity", double(learning.capacity), 1, 1e6},
+		{"learning.sift_features", double(learning.sift_features), 0, 1e5},
+		{"learning.sift_contrast", learning.sift_contrast, 0, 1},
+		{"learning.max_region", double(learning.max_region), 0, 8192},
+		{"learning.flann_trees", double(learning.flann_trees), 1, 64},
+		{"learning.flann_checks", double(learning.flann_checks), 1, 1e6},
+		{"learning.max_match_distance", learning.max_match_distance, 0, 1e4},
+		{"learning.overlap_distance", learning.overlap_distance, 0, 1e4},
+		{"learning.recover_min_votes", double(learning.recover_min_votes), 1, 1e6},
+		{"learning.recover_only_frames", double(learning.recover_only_frames), 0, 1e9},
+		{"learning.hold_moving_fraction", learning.hold_moving_fraction, 0.01, 1},
+		{"learning.max_candidates", double(learning.max_candidates), 1, 1000},
 	};
 	for (const Range &r : ranges)
 		if (!(r.value >= r.lo && r.value <= r.hi)) {

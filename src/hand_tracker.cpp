@@ -93,6 +93,11 @@ void HandTracker::start(Hand &h, const Ellipse &e, const Cluster &c, const cv::M
 	cluster_hull(c, labels, h.hull, scratch_);
 }
 
+void HandTracker::start_on(Side s, const Cluster &c, const cv::Mat &labels)
+{
+	start(hands_[index(s)], c.ellipse, c, labels);
+}
+
 void HandTracker::take(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels)
 {
 	h.ellipse = e;
@@ -164,10 +169,12 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 		}
 		usable.push_back(ci);
 	}
-	const bool want[2] = {!hands_[0].active, !hands_[1].active};
+	const bool want[2] = {!hands_[0].active && (hands_[0].held == 0.0 || moving),
+			      !hands_[1].active && (hands_[1].held == 0.0 || moving)};
 	const double mid = face ? face->face.cx : frame.width / 2.0;
 
-	if (want[0] && want[1] && usable.size() == 1 && face) {
+	if (want[0] && want[1] && usable.size() == 1 && face && hands_[0].held == 0.0 &&
+	    hands_[1].held == 0.0) {
 		const Cluster &c = clusters[usable[0]];
 		const double face_area = face->box.area();
 		const bool central = std::abs(c.ellipse.cx - face->face.cx) <
@@ -209,6 +216,9 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 		int best = -1;
 		for (int ci : usable) {
 			if (ci == used)
+				continue;
+			if (hands_[i].held > 0.0 &&
+			    (*moving)[ci] < hands_[i].held * clusters[ci].area)
 				continue;
 			const bool on_side = i == 0 ? clusters[ci].ellipse.cx < mid
 						    : clusters[ci].ellipse.cx >= mid;
@@ -390,7 +400,8 @@ void HandTracker::initialise(const cv::Mat &labels, const std::vector<Cluster> &
 		start_by_face_sides(labels, clusters, candidates, frame, face, moving, hand_scores);
 		return;
 	}
-	const std::array<bool, 2> wanted{!hands_[0].active, !hands_[1].active};
+	const std::array<bool, 2> wanted{!hands_[0].active && hands_[0].held == 0.0,
+					 !hands_[1].active && hands_[1].held == 0.0};
 	const auto pick = initial_assignment(clusters, candidates, wanted, frame);
 	for (int i = 0; i < 2; ++i)
 		if (wanted[i] && pick[i] >= 0)

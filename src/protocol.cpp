@@ -61,6 +61,8 @@ Json hand_json(const HandEstimate &h, const std::optional<cv::Rect> &face)
 	j["angle"] = angle_degrees(e.theta);
 	j["state"] = state_name(h.state);
 	j["confidence"] = round_to(h.confidence, 1000.0);
+	if (h.event != HandEvent::None)
+		j["event"] = event_name(h.event);
 	if (face && !face->empty()) {
 		// From the rounded centre, so a client recomputing rel from x, y and face agrees.
 		const double fx = face->x + face->width / 2.0, fy = face->y + face->height / 2.0;

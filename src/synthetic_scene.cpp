@@ -356,6 +356,73 @@ double forearm_tilt(cv::Point2d palm, cv::Point2d elbow)
 	return std::clamp(0.45 * from_vertical, -0.5, 0.5);
 }
 
+// ---- the "wristband" scene ----
+
+// A band round the right wrist, from the wrist point towards the elbow and as wide as the
+// wrist; the palm covers its first few units, so about 9-10 show beyond it.
+constexpr double kBandLength = 15.0;
+constexpr int kBandRows = 3;    // from the palm towards the elbow
+constexpr int kBandColumns = 6; // across the wrist
+// Black, white, grey, a saturated blue and a saturated green: none near the skin tone in
+// hue or saturation, and far apart in brightness, so the band has corners and blobs.
+const cv::Vec3b kBandBlack{24, 24, 24}, kBandWhite{236, 236, 236}, kBandGrey{128, 128, 128};
+const cv::Vec3b kBandBlue{210, 90, 20}, kBandGreen{60, 190, 50};
+// A checker with a few coloured marks, laid out so that no two parts look alike.
+const std::array<std::array<cv::Vec3b, kBandColumns>, kBandRows> kBandPattern{{
+	{kBandBlack, kBandWhite, kBandBlack, kBandWhite, kBandBlack, kBandWhite},
+	{kBandWhite, kBandBlack, kBandBlue, kBandBlack, kBandWhite, kBandGreen},
+	{kBandBlack, kBandWhite, kBandBlack, kBandWhite, kBandGrey, kBandWhite},
+}};
+
+// Paints the band over the sleeve, pinned to the forearm so it moves and turns with the hand,
+// and returns its frame-sized mask. Drawn without anti-aliasing, so that no pixel blends
+// a band colour into skin or cloth.
+cv::Mat paint_band(cv::Mat &bgr, cv::Point2d elbow, const HandRaster &hand, double px)
+{
+	cv::Mat mask = cv::Mat::zeros(bgr.size(), CV_8U);
+	cv::Point2d along = elbow - hand.wrist;
+	const double forearm = std::hypot(along.x, along.y);
+	if (forearm < 1e-6)
+		return mask;
+	along /= forearm;
+	const cv::Point2d across(-along.y, along.x);
+	// Never past the elbow, when the hand comes down beside it.
+	const double length = std::min(kBandLength, forearm / px);
+	const double half_width = kWristRadius;
+	const cv::Point2d end = hand.wrist + along * (length * px);
+	const std::array<cv::Point2d, 4> corners{
+		hand.wrist + across * (half_width * px), hand.wrist - across * (half_width * px),
+		end + across * (half_width * px), end - across * (half_width * px)};
+	cv::Point2d low = corners[0], high = corners[0];
+	for (const cv::Point2d &c : corners) {
+		low = {std::min(low.x, c.x), std::min(low.y, c.y)};
+		high = {std::max(high.x, c.x), std::max(high.y, c.y)};
+	}
+	const cv::Rect box = cv::Rect(cv::Point(cvFloor(low.x), cvFloor(low.y)),
+				      cv::Point(cvCeil(high.x) + 1, cvCeil(high.y) + 1)) &
+			     cv::Rect(cv::Point(), bgr.size());
+	const double row_length = kBandLength / kBandRows;
+	const double column_width = 2.0 * half_width / kBandColumns;
+	for (int y = box.y; y < box.y + box.height; ++y) {
+		uchar *m = mask.ptr<uchar>(y);
+		cv::Vec3b *out = bgr.ptr<cv::Vec3b>(y);
+		for (int x = box.x; x < box.x + box.width; ++x) {
+			const cv::Point2d d = cv::Point2d(x, y) - hand.wrist;
+			const double u = d.dot(along) / px;
+			const double v = d.dot(across) / px;
+			if (u < 0.0 || u >= length || std::abs(v) > half_width)
+				continue;
+			const int row = std::min(kBandRows - 1, static_cast<int>(u / row_length));
+			const int column =
+				std::clamp(static_cast<int>((v + half_width) / column_width), 0,
+					   kBandColumns - 1);
+			out[x] = kBandPattern[row][column];
+			m[x] = 255;
+		}
+	}
+	return mask;
+}
+
 // ---- the "rwth" recording ----
 
 constexpr const char *kRwthRelative = "trajectories/rwth_boston104/hands_condensed.csv";
@@ -529,7 +596,7 @@ struct SceneEntry {
 	int frames;
 };
 
-constexpr std::array<SceneEntry, 8> kSceneTable{{
+constexpr std::array<SceneEntry, 9> kSceneTable{{
 	{"basic", 120},
 	{"crossing", 120},
 	{"occlusion", 120},
@@ -538,6 +605,7 @@ constexpr std::array<SceneEntry, 8> kSceneTable{{
 	{"illumination", 150},
 	{"face_turn", 120},
 	{"rwth", 0}, // the recording's length
+	{"wristband", 200},
 }};
 
 // "face_turn": frames with the head turned (profile, then back of the head, then profile).
@@ -552,10 +620,75 @@ cv::Point2d basic_right(int t)
 	return {215.0 + 30.0 * std::cos(w), 322.0 + 22.0 * std::sin(w)};
 }
 
+double basic_left_phase(int t)
+{
+	return 2.0 * kPi * t / 64.0 + 0.7;
+}
+
 cv::Point2d basic_left(int t)
 {
-	const double w = 2.0 * kPi * t / 64.0 + 0.7;
+	const double w = basic_left_phase(t);
 	return {425.0 - 28.0 * std::cos(w), 318.0 + 24.0 * std::sin(w)};
+}
+
+// "wristband": a static skin-coloured ball in front of the torso, from kBallFirstFrame on.
+const cv::Point2d kBallCentre{150.0, 400.0};
+constexpr double kBallRadius = 22.0;
+constexpr int kBallFirstFrame = 20;
+// The right hand's path: the basic loop; a dart to rest beside the ball's upper right;
+// straight down out of the frame; across below it; up on the far side of the ball, right
+// of the face; and a gentle loop there.
+constexpr int kDartStart = 60, kDartFrames = 7, kDropStart = 80, kDropEnd = 104;
+constexpr int kRiseStart = 115, kLoopStart = 140;
+// At rest and all the way down past the ball, the hand's skin stays 6-7 units from the
+// ball's (3 pixels at 320x240): they look touching but are never one skin blob.
+const cv::Point2d kBesideBall{199.0, 390.0};
+// Out of sight, fingertips included (from frame 96 to 118).
+constexpr double kBelowFrame = 575.0;
+// Low on the chest: the left hand's loop fills the chest's right half higher up, and the
+// hands' skin stays about 20 units apart here.
+const cv::Point2d kFarSide{340.0, 378.0};
+constexpr double kFarLoop = 12.0; // the loop's radius, design units
+
+// 0 to 1 at a steady speed but for short ramps at either end: a quick start and an
+// abrupt stop.
+double dart(double s)
+{
+	s = std::clamp(s, 0.0, 1.0);
+	constexpr double ramp = 0.2, speed = 1.0 / (1.0 - ramp);
+	if (s < ramp)
+		return 0.5 * speed * s * s / ramp;
+	if (s > 1.0 - ramp)
+		return 1.0 - 0.5 * speed * (1.0 - s) * (1.0 - s) / ramp;
+	return speed * (s - 0.5 * ramp);
+}
+
+cv::Point2d wristband_right(int t)
+{
+	if (t < kDartStart)
+		return basic_right(t);
+	if (t < kDropStart) {
+		const cv::Point2d from = basic_right(kDartStart);
+		return from + (kBesideBall - from) * dart((t - kDartStart) / double(kDartFrames));
+	}
+	if (t < kDropEnd) {
+		const double s = smoothstep((t - kDropStart) / double(kDropEnd - kDropStart));
+		return {kBesideBall.x, kBesideBall.y + (kBelowFrame - kBesideBall.y) * s};
+	}
+	if (t < kRiseStart) {
+		const double s = smoothstep((t - kDropEnd) / double(kRiseStart - kDropEnd));
+		return {kBesideBall.x + (kFarSide.x - kBesideBall.x) * s, kBelowFrame};
+	}
+	if (t < kLoopStart) {
+		// Fast out of the bottom edge, slowing into the loop's centre.
+		const double s = (t - kRiseStart) / double(kLoopStart - kRiseStart);
+		const double rise = 1.0 - (1.0 - s) * (1.0 - s);
+		return {kFarSide.x, kBelowFrame + (kFarSide.y - kBelowFrame) * rise};
+	}
+	// In step with the left hand's loop, so the two keep their distance.
+	const double w = basic_left_phase(t);
+	const double grow = smoothstep((t - kLoopStart) / 15.0);
+	return kFarSide + cv::Point2d(-std::cos(w), std::sin(w)) * (grow * kFarLoop);
 }
 
 } // namespace
@@ -572,6 +705,9 @@ struct SyntheticScene::FramePlan {
 	double gain = 1.0;
 	HeadView view = HeadView::Frontal;
 	std::optional<cv::Point2d> ball; // the distractor's centre, design units
+	double ball_radius = 24.0;       // design units
+	bool ball_in_front = false;      // in front of everything, not behind the person
+	bool wristband = false;          // on the right hand
 };
 
 const std::vector<SceneInfo> &SyntheticScene::scenes()
@@ -595,6 +731,12 @@ const std::vector<SceneInfo> &SyntheticScene::scenes()
 		 "the head turns away (profile, back of the head) for 20 frames in the "
 		 "middle; face_frontal is false there"},
 		{"rwth", rwth_description()},
+		{"wristband",
+		 "the right hand wears a textured wristband (black, white, blue, green; no "
+		 "skin colour); a skin-coloured ball sits in front of the torso from frame 20; "
+		 "the right hand darts to the ball and stops beside it (never touching), leaves "
+		 "the frame at the bottom, and returns on the far side of the ball, right of the "
+		 "face"},
 	};
 	return list;
 }
@@ -955,6 +1097,15 @@ SyntheticScene::FramePlan SyntheticScene::plan(int t) const
 		right.palm = recorded_right_[t];
 		left.palm = recorded_left_[t];
 		break;
+	case Kind::Wristband:
+		right.palm = wristband_right(t);
+		p.wristband = true;
+		if (t >= kBallFirstFrame) {
+			p.ball = kBallCentre;
+			p.ball_radius = kBallRadius;
+			p.ball_in_front = true;
+		}
+		break;
 	}
 	if (kind_ != Kind::Occlusion) {
 		right.tilt = forearm_tilt(right.palm, kRightElbow);
@@ -977,6 +1128,19 @@ SyntheticScene::FramePlan SyntheticScene::plan(int t) const
 
 void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 {
+	draw_frame(index, bgr, truth, nullptr);
+}
+
+cv::Mat SyntheticScene::band_mask(int index) const
+{
+	cv::Mat bgr, band;
+	SceneTruth truth;
+	draw_frame(index, bgr, truth, &band);
+	return band;
+}
+
+void SyntheticScene::draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::Mat *band) const
+{
 	if (index < 0 || index >= frames_)
 		throw std::out_of_range("synthetic scene '" + name_ + "' has frames 0.." +
 					std::to_string(frames_ - 1) + ", not " +
@@ -986,22 +1150,25 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 				    : p.view == HeadView::Back  ? background_back_
 								: background_;
 	background.copyTo(bgr);
+	// The band's pixels that still show; whatever is drawn over them later clears them.
+	cv::Mat band_shown = cv::Mat::zeros(size_, CV_8U);
 
-	if (p.ball) {
-		// Behind the person: only where the wall shows.
+	auto paint_ball = [&] {
 		const cv::Point2d centre = to_pixels(*p.ball);
-		const double radius = 24.0 * scale_;
+		const double radius = p.ball_radius * scale_;
 		const cv::Rect box =
 			cv::Rect(cvFloor(centre.x - radius) - 1, cvFloor(centre.y - radius) - 1,
 				 cvCeil(2 * radius) + 3, cvCeil(2 * radius) + 3) &
 			cv::Rect(cv::Point(), size_);
 		for (int y = box.y; y < box.y + box.height; ++y) {
 			const uchar *person = person_mask_.ptr<uchar>(y);
+			uchar *shown = band_shown.ptr<uchar>(y);
 			cv::Vec3b *out = bgr.ptr<cv::Vec3b>(y);
 			for (int x = box.x; x < box.x + box.width; ++x) {
 				const cv::Point2d d = (cv::Point2d(x, y) - centre) / radius;
 				const double r2 = d.dot(d);
-				if (r2 > 1.0 || person[x])
+				// Behind the person (only where the wall shows) unless in front.
+				if (r2 > 1.0 || (person[x] && !p.ball_in_front))
 					continue;
 				// Lit from the upper left, like a ball, but kept within the skin
 				// range.
@@ -1012,9 +1179,12 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 				const cv::Vec3d grain(hash_noise(h, 0, 4.0), hash_noise(h, 1, 4.0),
 						      hash_noise(h, 2, 4.0));
 				out[x] = to_pixel((kSkin + grain) * light);
+				shown[x] = 0;
 			}
 		}
-	}
+	};
+	if (p.ball && !p.ball_in_front)
+		paint_ball();
 
 	const std::array<cv::Point2d, 2> elbows{to_pixels(kRightElbow), to_pixels(kLeftElbow)};
 	std::array<HandRaster, 2> hands;
@@ -1026,9 +1196,21 @@ void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 		const double px = scale_ * std::min(pose.scale, kMaxHandScale);
 		hands[h] = draw_hand(to_pixels(pose.palm), pose.tilt, px, h == 0 ? 1 : -1);
 		sleeves[h] = draw_sleeve(bgr, elbows[h], hands[h], px, 21 + h);
+		band_shown.setTo(0, sleeves[h]);
+		if (h == 0 && p.wristband) {
+			// In front of the sleeve, hiding what is behind it as the sleeve does.
+			band_shown = paint_band(bgr, elbows[h], hands[h], px);
+			sleeves[h] |= band_shown;
+		}
 		paint_hand(bgr, hands[h], skin_texture_, h == 1);
 		masks[h] = frame_mask(hands[h], size_);
+		band_shown.setTo(0, masks[h]);
 	}
+	// "wristband": in front of the person, forearms included; the hands never reach it.
+	if (p.ball && p.ball_in_front)
+		paint_ball();
+	if (band != nullptr)
+		*band = band_shown;
 
 	truth = SceneTruth{};
 	truth.face_frontal = p.view == HeadView::Frontal;

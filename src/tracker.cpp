@@ -6,10 +6,13 @@
 #include "handtrack/face_detector.hpp"
 #include "handtrack/face_zone.hpp"
 #include "handtrack/hand_detector.hpp"
+#include "handtrack/hand_learner.hpp"
 #include "handtrack/hand_tracker.hpp"
 #include "handtrack/skin_model.hpp"
 
 #include <opencv2/imgproc.hpp>
+
+#include <chrono>
 
 namespace handtrack
 {
@@ -32,7 +35,12 @@ struct Tracker::Impl {
 	ClusterFinder clusters;
 	HandTracker hands;
 	std::unique_ptr<HandDetector> detector; // DT and DTL
+	std::unique_ptr<HandLearner> learner;   // DTL
 	std::array<int, 2> verify_misses{0, 0};
+	std::array<HandEvent, 2> events{};
+	std::array<std::int64_t, 2> lost_for{0, 0}; // frames since the hand was last active
+	std::vector<int> pool, votes;
+	TrackerStats stats;
 
 	std::int64_t frame = 0;
 	TrackerDebug dbg;
@@ -128,6 +136,132 @@ struct Tracker::Impl {
 	Association assoc;
 	std::array<std::optional<Ellipse>, 2> predicted;
 
+	// DTL: where a prediction meets several clusters, the detector decides if
+	// it calls exactly one a hand; otherwise the hand's features vote, and
+	// the winner's features join its database. No vote (an empty database,
+	// a tie, no match) leaves rule 3's choice.
+	void choose_by_votes()
+	{
+		for (Side s : kSides) {
+			const int h = index(s);
+			if (!predicted[h])
+				continue;
+			assoc.sharing(h, pool);
+			// The other hand's cluster stays out unless rule 3 gave it to
+			// both: a vote must not pull a hand onto the other's hand.
+			const int theirs = assoc.cluster[1 - h];
+			if (theirs != assoc.cluster[h])
+				std::erase(pool, theirs);
+			if (pool.size() < 2)
+				continue;
+			if (detector && config.learning.detector_decides) {
+				int hands_seen = 0, hand = -1;
+				for (int ci : pool)
+					if (is_hand(found[size_t(ci)])) {
+						++hands_seen;
+						hand = ci;
+					}
+				if (hands_seen == 1) {
+					assoc.take(h, hand);
+					learner->learn(s, dbg.labels, found[size_t(hand)]);
+					continue;
+				}
+			}
+			learner->vote(s, dbg.labels, found, pool, votes);
+			const int best = unique_best(votes, 1);
+			if (best < 0)
+				continue;
+			assoc.take(h, pool[size_t(best)]);
+			events[h] = HandEvent::Voted;
+			learner->learn(s, dbg.labels, found[size_t(pool[size_t(best)])]);
+		}
+	}
+
+	// The index of the largest value if it is at least at_least and no other equals it.
+	static int unique_best(const std::vector<int> &values, int at_least)
+	{
+		int best = -1;
+		bool tie = false;
+		for (size_t i = 0; i < values.size(); ++i) {
+			if (best < 0 || values[i] > values[size_t(best)]) {
+				best = int(i);
+				tie = false;
+			} else if (values[i] == values[size_t(best)]) {
+				tie = true;
+			}
+		}
+		return best >= 0 && !tie && values[size_t(best)] >= at_least ? best : -1;
+	}
+
+	// DTL: each tracked hand the detector confirms, alone in its cluster,
+	// teaches its database (every learn_every frames).
+	void learn_hands(std::int64_t frame_index)
+	{
+		if (frame_index % config.learning.learn_every != 0)
+			return;
+		const bool shared = hands.active(Side::Right) && hands.active(Side::Left) &&
+				    assoc.cluster[0] >= 0 && assoc.cluster[0] == assoc.cluster[1];
+		if (shared)
+			return;
+		for (Side s : kSides) {
+			const int c = assoc.cluster[index(s)];
+			if (!hands.active(s) || c < 0 || events[index(s)] == HandEvent::Voted)
+				continue;
+			if (is_hand(found[size_t(c)]))
+				learner->learn(s, dbg.labels, found[size_t(c)]);
+		}
+	}
+
+	// DTL: a lost hand with a database is re-acquired on the candidate whose
+	// features vote for it most (at least recover_min_votes); the hand with
+	// the stronger vote chooses first. Re-acquired clusters leave the
+	// candidates; a hand lost less than recover_only_frames ago is held from
+	// the start rule.
+	void recover(const cv::Mat &labels, const std::vector<Cluster> &cs)
+	{
+		learner->forget_regions();
+		const LearningConfig &lc = config.learning;
+		std::array<int, 2> pick{-1, -1}, pick_votes{0, 0};
+		std::array<std::vector<int>, 2> hand_votes;
+		pool = candidates;
+		std::stable_sort(pool.begin(), pool.end(), [&](int a, int b) {
+			return cs[size_t(a)].area > cs[size_t(b)].area;
+		});
+		if (pool.size() > size_t(lc.max_candidates))
+			pool.resize(size_t(lc.max_candidates));
+		for (Side s : kSides) {
+			const int h = index(s);
+			if (hands.active(s) || learner->database(s).empty() || pool.empty())
+				continue;
+			learner->vote(s, labels, cs, pool, hand_votes[h]);
+			const int best = unique_best(hand_votes[h], lc.recover_min_votes);
+			if (best >= 0) {
+				pick[h] = best;
+				pick_votes[h] = hand_votes[h][size_t(best)];
+			}
+		}
+		if (pick[0] >= 0 && pick[0] == pick[1]) {
+			// Both want it: the weaker vote takes its next best, if good enough.
+			const int loser = pick_votes[0] >= pick_votes[1] ? 1 : 0;
+			hand_votes[loser][size_t(pick[loser])] = 0;
+			pick[loser] = unique_best(hand_votes[loser], lc.recover_min_votes);
+		}
+		for (Side s : kSides) {
+			const int h = index(s);
+			if (pick[h] < 0)
+				continue;
+			const int ci = pool[size_t(pick[h])];
+			hands.start_on(s, cs[size_t(ci)], labels);
+			events[h] = HandEvent::Reacquired;
+			std::erase(candidates, ci);
+		}
+		for (Side s : kSides)
+			hands.hold(s, !hands.active(s) && !learner->database(s).empty() &&
+						      lost_for[index(s)] < lc.recover_only_frames
+					      ? lc.hold_moving_fraction
+					      : 0.0);
+	}
+
 	void label_and_associate(const std::optional<cv::Rect> &face_box)
 	{
 		cv::bitwise_and(dbg.skin, dbg.foreground, dbg.fg_skin);
@@ -147,6 +281,19 @@ struct Tracker::Impl {
 	}
 
 	FrameResult process(const cv::Mat &input)
+	{
+		const auto start = std::chrono::steady_clock::now();
+		FrameResult r = track(input);
+		stats.seconds +=
+			std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+				.count();
+		++stats.frames;
+		if (learner)
+			stats.sift_runs = learner->sift_runs();
+		return r;
+	}
+
+	FrameResult track(const cv::Mat &input)
 	{
 		FrameResult r;
 		r.frame = frame++;
@@ -237,11 +384,25 @@ struct Tracker::Impl {
 			r.repaired = true;
 		}
 
+		using Clock = std::chrono::steady_clock;
+		Clock::duration learning{};
+		events = {};
+		if (learner) {
+			const auto t0 = Clock::now();
+			learner->set_frame(grey, &input, scale, r.frame);
+			choose_by_votes();
+			learning += Clock::now() - t0;
+		}
 		const FaceZone *zp = zone ? &*zone : nullptr;
 		hands.update(dbg.labels, found, assoc, predicted, zp,
 			     raw_foreground.empty() ? nullptr : &raw_foreground, &grey);
 		if (detector)
 			verify_hands(r.frame);
+		if (learner) {
+			const auto t0 = Clock::now();
+			learn_hands(r.frame);
+			learning += Clock::now() - t0;
+		}
 		if (hands.wants_hand()) {
 			candidates.clear();
 			if (config.tracking.init_from_static_skin) {
@@ -265,17 +426,33 @@ struct Tracker::Impl {
 				}
 				if (detector)
 					keep_hand_candidates(init_found);
+				if (learner) {
+					const auto t0 = Clock::now();
+					recover(init_labels, init_found);
+					learning += Clock::now() - t0;
+				}
 				hands.initialise(init_labels, init_found, candidates, bgr.size(),
 						 zp, &moving, detector ? &hand_scores : nullptr);
 			} else {
 				unclaimed_clusters(assoc, candidates);
 				if (detector)
 					keep_hand_candidates(found);
+				if (learner) {
+					const auto t0 = Clock::now();
+					recover(dbg.labels, found);
+					learning += Clock::now() - t0;
+				}
 				hands.initialise(dbg.labels, found, candidates, bgr.size(), zp,
 						 nullptr, detector ? &hand_scores : nullptr);
 			}
 		}
 		hands.report(assoc, r);
+		for (Side s : kSides) {
+			const int h = index(s);
+			hands.hold(s, 0.0);
+			r.hands[h].event = events[h];
+			lost_for[h] = hands.active(s) ? 0 : lost_for[h] + 1;
+		}
 		r.clusters = int(found.size());
 		r.face = f.face;
 
@@ -293,6 +470,7 @@ struct Tracker::Impl {
 						  cvRound(b.width * inv), cvRound(b.height * inv));
 			}
 		}
+		stats.learning_seconds += std::chrono::duration<double>(learning).count();
 		return r;
 	}
 };
@@ -311,6 +489,8 @@ std::unique_ptr<Tracker> Tracker::create(const Config &config, std::string *erro
 		if (!t->impl_->detector)
 			return nullptr;
 	}
+	if (config.mode == Mode::DTL)
+		t->impl_->learner = std::make_unique<HandLearner>(config.learning);
 	return t;
 }
 
@@ -321,6 +501,10 @@ FrameResult Tracker::process(const cv::Mat &bgr)
 const TrackerDebug &Tracker::debug() const
 {
 	return impl_->dbg;
+}
+const TrackerStats &Tracker::stats() const
+{
+	return impl_->stats;
 }
 const Config &Tracker::config() const
 {
@@ -334,6 +518,9 @@ void Tracker::reset()
 	impl_->background.reset();
 	impl_->hands.reset();
 	impl_->verify_misses = {0, 0};
+	impl_->lost_for = {0, 0};
+	if (impl_->learner)
+		impl_->learner->reset();
 	impl_->frame = 0;
 }
 

@@ -131,7 +131,7 @@ TEST_F(DaemonTest, GreetsWithVersionFirst)
 	auto first = c.line();
 	ASSERT_TRUE(first);
 	EXPECT_EQ(*first, "{\"class\":\"VERSION\",\"release\":\"" HANDTRACK_VERSION
-			  "\",\"proto_major\":1,\"proto_minor\":0}");
+			  "\",\"proto_major\":1,\"proto_minor\":1}");
 	ASSERT_TRUE(c.send("?VERSION;"));
 	EXPECT_EQ(c.line(), first);
 }
@@ -549,7 +549,6 @@ TEST_F(DaemonTest, BadOptionsNameTheValue)
 	};
 	const std::vector<Case> cases = {
 		{{"--mode", "XYZ"}, 2, "XYZ"},
-		{{"--mode", "DTL"}, 2, "not available yet"},
 		{{"--preset", "fancy"}, 2, "fancy"},
 		{{"--set", "skin.threshold=999"}, 2, "skin.threshold"},
 		{{"--frames", "0"}, 2, "--frames"},
@@ -570,22 +569,12 @@ TEST_F(DaemonTest, BadOptionsNameTheValue)
 	}
 }
 
-TEST_F(DaemonTest, ReportsConformToTheSchema)
+namespace
 {
-	if (std::system("python3 -c 'import jsonschema' 2>/dev/null") != 0)
-		GTEST_SKIP() << "python3-jsonschema is not installed";
-	auto d = start({"--source", "synthetic:occlusion", "--fast", "--no-drop", "--frames", "60",
-			"--wait-clients", "1"});
-	Client c(socket_); // everything it receives, the greeting included, is checked
-	ASSERT_TRUE(c.connected()) << c.error();
-	ASSERT_TRUE(c.send("?POLL;"));
-	ASSERT_TRUE(c.send("?STATUS;"));
-	ASSERT_TRUE(c.send("?BAD;"));
-	ASSERT_TRUE(c.send("?WATCH={\"enable\":true}"));
-	const std::vector<std::string> lines = c.rest();
-	EXPECT_EQ(d->wait(), 0) << d->log();
-	ASSERT_GE(hands_of(lines).size(), 60u);
-	const std::string file = dir_.path() + "/lines.jsonl";
+
+// Every line validated by python3-jsonschema against docs/protocol.schema.json; 0 = all conform.
+int schema_violations(const std::vector<std::string> &lines, const std::string &file)
+{
 	{
 		std::ofstream out(file);
 		for (const std::string &l : lines)
@@ -601,7 +590,32 @@ TEST_F(DaemonTest, ReportsConformToTheSchema)
 				    "sys.exit(1 if bad else 0)' " HANDTRACK_SOURCE_DIR
 				    "/docs/protocol.schema.json " +
 				    file;
-	EXPECT_EQ(std::system(command.c_str()), 0);
+	return std::system(command.c_str());
+}
+
+bool have_jsonschema()
+{
+	return std::system("python3 -c 'import jsonschema' 2>/dev/null") == 0;
+}
+
+} // namespace
+
+TEST_F(DaemonTest, ReportsConformToTheSchema)
+{
+	if (!have_jsonschema())
+		GTEST_SKIP() << "python3-jsonschema is not installed";
+	auto d = start({"--source", "synthetic:occlusion", "--fast", "--no-drop", "--frames", "60",
+			"--wait-clients", "1"});
+	Client c(socket_); // everything it receives, the greeting included, is checked
+	ASSERT_TRUE(c.connected()) << c.error();
+	ASSERT_TRUE(c.send("?POLL;"));
+	ASSERT_TRUE(c.send("?STATUS;"));
+	ASSERT_TRUE(c.send("?BAD;"));
+	ASSERT_TRUE(c.send("?WATCH={\"enable\":true}"));
+	const std::vector<std::string> lines = c.rest();
+	EXPECT_EQ(d->wait(), 0) << d->log();
+	ASSERT_GE(hands_of(lines).size(), 60u);
+	EXPECT_EQ(schema_violations(lines, dir_.path() + "/lines.jsonl"), 0);
 	// Every class the daemon sent was there: VERSION, ERROR (poll, bad), STATUS, HANDS.
 	std::map<std::string, int> classes;
 	for (const std::string &l : lines)
@@ -609,4 +623,27 @@ TEST_F(DaemonTest, ReportsConformToTheSchema)
 	EXPECT_EQ(classes["VERSION"], 1);
 	EXPECT_EQ(classes["ERROR"], 2);
 	EXPECT_EQ(classes["STATUS"], 1);
+}
+
+TEST_F(DaemonTest, LearningModeSaysWhenAHandIsReacquired)
+{
+	// The wristband scene: the right hand leaves the frame and comes back on the
+	// far side of a skin-coloured ball; in DTL its features find it again.
+	auto d = start({"--source", "synthetic:wristband", "--fast", "--no-drop", "--mode", "DTL",
+			"--wait-clients", "1"});
+	Client c(socket_);
+	ASSERT_TRUE(c.connected()) << c.error();
+	ASSERT_TRUE(c.send("?WATCH={\"enable\":true}"));
+	const std::vector<std::string> lines = c.rest();
+	EXPECT_EQ(d->wait(), 0) << d->log();
+	const std::vector<json> reports = hands_of(lines);
+	ASSERT_EQ(reports.size(), 200u);
+	int reacquired = 0;
+	for (const json &r : reports) {
+		EXPECT_EQ(r["mode"], "DTL");
+		reacquired += r["right"].value("event", "") == "reacquired";
+	}
+	EXPECT_GE(reacquired, 1);
+	if (have_jsonschema())
+		EXPECT_EQ(schema_violations(lines, dir_.path() + "/dtl.jsonl"), 0);
 }

@@ -255,10 +255,17 @@ TEST(EvalTool, DetectionModeWithANeutralDetectorScoresAsTracking)
 	EXPECT_EQ(dt.at("clips")[0].at("right").at("evaluated"),
 		  t.at("clips")[0].at("right").at("evaluated"));
 
-	const ToolResult dtl =
-		run_tool({"eval", "--mode", "DTL", "--clips", eval.string()}, tmp.path());
-	EXPECT_NE(dtl.exit_code, 0);
-	EXPECT_NE(dtl.err.find("not available yet"), std::string::npos) << dtl.err;
+	// DTL scores the same frames and says what learning cost.
+	const nlohmann::json learnt = scores({"--mode", "DTL"}, "dtl.json");
+	EXPECT_EQ(learnt.at("mode"), "DTL");
+	ASSERT_EQ(learnt.at("clips").size(), 1u);
+	EXPECT_EQ(learnt.at("clips")[0].at("right").at("evaluated"),
+		  t.at("clips")[0].at("right").at("evaluated"));
+	const ToolResult dtl = run_tool(
+		{"eval", "--mode", "DTL", "--clips", eval.string(), "--clip", kClip}, tmp.path());
+	ASSERT_EQ(dtl.exit_code, 0) << dtl.err;
+	EXPECT_NE(dtl.out.find("learning: "), std::string::npos) << dtl.out;
+	EXPECT_NE(dtl.out.find(" SIFT runs per frame, "), std::string::npos) << dtl.out;
 }
 
 TEST(EvalTool, AcceptsAnEmptyClipList)

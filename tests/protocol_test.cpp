@@ -88,7 +88,7 @@ TEST(ProtocolTest, VersionMessage)
 {
 	EXPECT_EQ(
 		handtrack::version_message("0.1.0"),
-		"{\"class\":\"VERSION\",\"release\":\"0.1.0\",\"proto_major\":1,\"proto_minor\":0}"
+		"{\"class\":\"VERSION\",\"release\":\"0.1.0\",\"proto_major\":1,\"proto_minor\":1}"
 		"\n");
 }
 
@@ -117,6 +117,23 @@ TEST(ProtocolTest, HandsReportWithoutFace)
 		  "\"state\":\"occluded\",\"confidence\":0.5},"
 		  "\"left\":{\"x\":250.3,\"y\":119.9,\"major\":15.0,\"minor\":9.0,\"angle\":-45.0,"
 		  "\"state\":\"lost\",\"confidence\":0.0}}\n");
+}
+
+TEST(ProtocolTest, LearningEventsAreNamedOnlyWhenTheyHappen)
+{
+	handtrack::HandEstimate h = tracked_at(70.0, 40.0, 0.0);
+	h.event = handtrack::HandEvent::Voted;
+	EXPECT_EQ(hand_line(h, std::nullopt),
+		  "{\"x\":70.0,\"y\":40.0,\"major\":10.0,\"minor\":5.0,\"angle\":0.0,"
+		  "\"state\":\"tracked\",\"confidence\":1.0,\"event\":\"voted\"}");
+	h.event = handtrack::HandEvent::Reacquired;
+	EXPECT_EQ(hand_line(h, std::nullopt),
+		  "{\"x\":70.0,\"y\":40.0,\"major\":10.0,\"minor\":5.0,\"angle\":0.0,"
+		  "\"state\":\"tracked\",\"confidence\":1.0,\"event\":\"reacquired\"}");
+	h.event = handtrack::HandEvent::None;
+	EXPECT_EQ(hand_line(h, std::nullopt),
+		  "{\"x\":70.0,\"y\":40.0,\"major\":10.0,\"minor\":5.0,\"angle\":0.0,"
+		  "\"state\":\"tracked\",\"confidence\":1.0}");
 }
 
 TEST(ProtocolTest, RelIsOffsetFromFaceCentreOverFaceWidth)
@@ -336,6 +353,11 @@ TEST_F(ProtocolSchemaTest, EveryMessageConforms)
 	expect_conforms(handtrack::hands_report(frame_with_face(), context()));
 	expect_conforms(handtrack::hands_report(frame_without_face(), context()));
 	expect_conforms(handtrack::hands_report(FrameResult{}, context()));
+	FrameResult learnt = frame_with_face();
+	learnt.hand(Side::Right).event = handtrack::HandEvent::Reacquired;
+	ReportContext dtl = context();
+	dtl.mode = "DTL";
+	expect_conforms(handtrack::hands_report(learnt, dtl));
 	handtrack::StatusInfo status;
 	status.mode = "DT"; // the daemon always names its mode; the schema lists them
 	expect_conforms(handtrack::status_message(status));

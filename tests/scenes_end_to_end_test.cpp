@@ -59,8 +59,12 @@ std::vector<std::string> scene_names()
 {
 	point_at_source_data();
 	std::vector<std::string> names;
+	// "wristband" is the learning phase's scene: its right hand comes back
+	// where only its learnt features can find it, so tracking alone fails it
+	// by design. learning_scene_test runs it in DTL.
 	for (const handtrack::SceneInfo &info : SyntheticScene::scenes())
-		names.push_back(info.name);
+		if (info.name != "wristband")
+			names.push_back(info.name);
 	return names;
 }
 

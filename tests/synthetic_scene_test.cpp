@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
 
@@ -55,6 +56,28 @@ cv::Mat skin_pixels(const cv::Mat &bgr)
 	cv::inRange(hsv, cv::Scalar(0, 50, 80), cv::Scalar(25, 200, 255), skin);
 	return skin;
 }
+
+// The YCrCb skin rule (Cr in [133, 173], Cb in [77, 127]), the other common test.
+cv::Mat ycrcb_skin_pixels(const cv::Mat &bgr)
+{
+	cv::Mat ycrcb, skin;
+	cv::cvtColor(bgr, ycrcb, cv::COLOR_BGR2YCrCb);
+	cv::inRange(ycrcb, cv::Scalar(0, 133, 77), cv::Scalar(255, 173, 127), skin);
+	return skin;
+}
+
+// Where the renderer puts a point of its 640x480 design space in a frame of `size`.
+cv::Point2d design_to_pixels(cv::Point2d design, cv::Size size)
+{
+	const double scale = std::min(size.width / 640.0, size.height / 480.0);
+	const cv::Point2d origin((size.width - 640.0 * scale) / 2.0,
+				 (size.height - 480.0 * scale) / 2.0);
+	return origin + design * scale;
+}
+
+// "wristband": the static ball, in design units, shown from frame 20 on.
+const cv::Point2d kWristbandBall(150.0, 400.0);
+constexpr double kWristbandBallRadius = 22.0;
 
 double iou(const cv::Rect &a, const cv::Rect &b)
 {
@@ -129,8 +152,9 @@ Detection detect_faces(const SyntheticScene &scene, cv::CascadeClassifier &casca
 
 TEST(SyntheticScene, ListsItsScenes)
 {
-	const std::set<std::string> expected{"basic",      "crossing",     "occlusion", "still",
-					     "distractor", "illumination", "face_turn", "rwth"};
+	const std::set<std::string> expected{"basic",     "crossing",   "occlusion",
+					     "still",     "distractor", "illumination",
+					     "face_turn", "rwth",       "wristband"};
 	const std::vector<std::string> names = scene_names();
 	EXPECT_EQ(std::set<std::string>(names.begin(), names.end()), expected);
 	for (const handtrack::SceneInfo &info : SyntheticScene::scenes()) {
@@ -161,7 +185,8 @@ TEST(SyntheticScene, EverySceneRendersAtBothSizes)
 			EXPECT_EQ(scene.size(), size);
 			EXPECT_DOUBLE_EQ(scene.fps(), 30.0);
 			EXPECT_GE(scene.frame_count(), 90);
-			EXPECT_LE(scene.frame_count(), 150);
+			// "wristband" needs longer: a dart, an exit at the bottom and a return.
+			EXPECT_LE(scene.frame_count(), name == "wristband" ? 200 : 150);
 			const cv::Rect frame(cv::Point(), size);
 			for (const int i : {0, scene.frame_count() / 2, scene.frame_count() - 1}) {
 				cv::Mat bgr;
@@ -216,7 +241,7 @@ TEST(SyntheticScene, SameFrameTwiceIsIdentical)
 
 TEST(SyntheticScene, OutOfOrderRenderingMatchesInOrder)
 {
-	for (const std::string name : {"occlusion", "distractor", "face_turn"}) {
+	for (const std::string name : {"occlusion", "distractor", "face_turn", "wristband"}) {
 		const SyntheticScene forward(name);
 		const SyntheticScene backward(name);
 		const int n = forward.frame_count();
@@ -284,7 +309,8 @@ TEST(SyntheticScene, TruthCentreIsTheCentroidOfTheSkinPixels)
 }
 
 // Skin colour belongs to the person only: the wall at either side of the torso (and the
-// picture on it) has none, in any scene but "distractor".
+// picture on it) has none, in any scene but "distractor", and in "wristband" none outside
+// its ball (which sits in front of the torso's left edge, half over the wall, on purpose).
 TEST(SyntheticScene, BackgroundIsNotSkinColoured)
 {
 	for (const std::string &name : scene_names()) {
@@ -295,7 +321,11 @@ TEST(SyntheticScene, BackgroundIsNotSkinColoured)
 			cv::Mat bgr;
 			SceneTruth truth;
 			scene.render(i, bgr, truth);
-			const cv::Mat skin = skin_pixels(bgr);
+			cv::Mat skin = skin_pixels(bgr);
+			if (name == "wristband")
+				cv::circle(skin, design_to_pixels(kWristbandBall, bgr.size()),
+					   cvCeil(kWristbandBallRadius) + 1, cv::Scalar(0),
+					   cv::FILLED);
 			EXPECT_EQ(cv::countNonZero(skin(cv::Rect(0, 0, 150, 480))), 0)
 				<< name << " " << i;
 			EXPECT_EQ(cv::countNonZero(skin(cv::Rect(490, 0, 150, 480))), 0)
@@ -556,5 +586,237 @@ TEST(SyntheticScene, RwthFollowsTheRecordingOrSaysItFellBack)
 	} else {
 		EXPECT_NE(rwth->description.find("RWTH-BOSTON-104"), std::string::npos);
 		EXPECT_EQ(scene.frame_count(), 117) << "video 174's length";
+	}
+}
+
+// ---- "wristband" ----
+
+// The band is what a learner can key on: it must carry no skin colour by either rule, be
+// there whenever the hand is in full view, sit against the palm, and have the contrast
+// SIFT needs; the left hand has none.
+TEST(SyntheticScene, WristbandIsNotSkinColouredAndAdjoinsThePalm)
+{
+	for (const cv::Size size : {cv::Size(640, 480), cv::Size(320, 240)}) {
+		const SyntheticScene scene("wristband", size);
+		const double area_scale = size.area() / (640.0 * 480.0);
+		for (int i = 0; i < scene.frame_count(); i += 3) {
+			SCOPED_TRACE("frame " + std::to_string(i) + " at " +
+				     std::to_string(size.width));
+			cv::Mat bgr, grey;
+			SceneTruth truth;
+			scene.render(i, bgr, truth);
+			const cv::Mat band = scene.band_mask(i);
+			ASSERT_EQ(band.size(), size);
+			ASSERT_EQ(band.type(), CV_8U);
+			const int shown = cv::countNonZero(band);
+			EXPECT_EQ(cv::countNonZero(ycrcb_skin_pixels(bgr) & band), 0);
+			EXPECT_EQ(cv::countNonZero(skin_pixels(bgr) & band), 0);
+			// In full view (not leaving or entering at the bottom): about 29 x 10
+			// units.
+			const bool in_view = i < 85 || i >= 130;
+			if (!in_view) {
+				if (!truth.right.visible) {
+					EXPECT_EQ(shown, 0);
+				}
+				continue;
+			}
+			ASSERT_GT(shown, 220 * area_scale);
+			EXPECT_LT(shown, 400 * area_scale);
+			// It adjoins the palm: skin of the right hand touches it.
+			cv::Mat rim;
+			cv::dilate(band, rim, cv::Mat());
+			cv::Mat labels;
+			cv::connectedComponents(ycrcb_skin_pixels(bgr), labels, 8);
+			const int hand = labels.at<int>(cvRound(truth.right.centre.y),
+							cvRound(truth.right.centre.x));
+			ASSERT_NE(hand, 0);
+			EXPECT_GT(cv::countNonZero((labels == hand) & rim), 0);
+			// Worn by the right hand only.
+			const cv::Rect box = cv::boundingRect(band);
+			const cv::Point2d middle(box.x + box.width / 2.0, box.y + box.height / 2.0);
+			const double px = size.width / 640.0;
+			EXPECT_LT(cv::norm(middle - truth.right.centre), 45.0 * px);
+			EXPECT_GT(cv::norm(middle - truth.left.centre), 80.0 * px);
+			// High contrast: dark and light squares.
+			cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+			cv::Scalar mean, deviation;
+			cv::meanStdDev(grey, mean, deviation, band);
+			EXPECT_GT(deviation[0], 60.0);
+		}
+	}
+	// No other scene has a band.
+	const SyntheticScene basic("basic");
+	EXPECT_EQ(cv::countNonZero(basic.band_mask(0)), 0);
+}
+
+// What the band is for: SIFT finds keypoints on it at 640x480, more than on the ball.
+TEST(SyntheticScene, WristbandGivesSiftKeypoints)
+{
+	const SyntheticScene scene("wristband");
+	const cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
+	for (const int i : {30, 75, 150, 180}) {
+		cv::Mat bgr, grey, near_band;
+		SceneTruth truth;
+		scene.render(i, bgr, truth);
+		cv::dilate(scene.band_mask(i), near_band, cv::Mat(), {-1, -1}, 2);
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		std::vector<cv::KeyPoint> keypoints;
+		sift->detect(grey, keypoints);
+		int on_band = 0, on_ball = 0;
+		for (const cv::KeyPoint &k : keypoints) {
+			on_band += near_band.at<uchar>(cvRound(k.pt.y), cvRound(k.pt.x)) != 0;
+			on_ball += cv::norm(cv::Point2d(k.pt) - kWristbandBall) <
+				   kWristbandBallRadius + 4.0;
+		}
+		EXPECT_GE(on_band, 8) << "frame " << i;
+		EXPECT_GT(on_band, on_ball) << "frame " << i;
+	}
+}
+
+// The truth stays the centroid of palm and fingers: the band is not skin and not counted.
+TEST(SyntheticScene, WristbandTruthIsTheCentroidOfTheSkinPixels)
+{
+	for (const cv::Size size : {cv::Size(640, 480), cv::Size(320, 240)}) {
+		const SyntheticScene scene("wristband", size);
+		for (const int i : {0, 15, 30, 45, 59, 70, 140, 160, 180, 199}) {
+			SCOPED_TRACE("frame " + std::to_string(i) + " at " +
+				     std::to_string(size.width));
+			cv::Mat bgr, labels, stats, centroids;
+			SceneTruth truth;
+			scene.render(i, bgr, truth);
+			ASSERT_TRUE(truth.right.visible);
+			cv::connectedComponentsWithStats(skin_pixels(bgr), labels, stats, centroids,
+							 8);
+			const int label = labels.at<int>(cvRound(truth.right.centre.y),
+							 cvRound(truth.right.centre.x));
+			ASSERT_NE(label, 0);
+			EXPECT_NEAR(centroids.at<double>(label, 0), truth.right.centre.x, 0.05);
+			EXPECT_NEAR(centroids.at<double>(label, 1), truth.right.centre.y, 0.05);
+			EXPECT_NE(label, labels.at<int>(cvRound(truth.left.centre.y),
+							cvRound(truth.left.centre.x)))
+				<< "the hands should be apart";
+		}
+	}
+}
+
+// The ball appears at frame 20 and stays put; in frames 60-90 the right hand darts to it,
+// rests beside it and goes down past it, close but never one skin blob with it: the ball's
+// component is the ball's disc alone, and at least 4 design units of non-skin separate
+// it from any other skin.
+TEST(SyntheticScene, WristbandBallStaysApartFromTheRightHand)
+{
+	for (const cv::Size size : {cv::Size(640, 480), cv::Size(320, 240)}) {
+		const SyntheticScene scene("wristband", size);
+		const double px = size.width / 640.0;
+		const cv::Point2d centre = design_to_pixels(kWristbandBall, size);
+		const double radius = kWristbandBallRadius * px;
+		const cv::Point top_left = design_to_pixels({90.0, 290.0}, size);
+		const cv::Point bottom_right = design_to_pixels({270.0, 480.0}, size);
+		const cv::Rect roi = cv::Rect(top_left, bottom_right) & cv::Rect(cv::Point(), size);
+		const cv::Point ball_in_roi =
+			cv::Point(cvRound(centre.x), cvRound(centre.y)) - roi.tl();
+		for (const int i : {0, 19}) {
+			cv::Mat bgr;
+			SceneTruth truth;
+			scene.render(i, bgr, truth);
+			EXPECT_EQ(ycrcb_skin_pixels(bgr)(roi).at<uchar>(ball_in_roi), 0)
+				<< "no ball yet in frame " << i;
+		}
+		double closest = 1e9;
+		for (int i = 60; i <= 90; ++i) {
+			SCOPED_TRACE("frame " + std::to_string(i) + " at " +
+				     std::to_string(size.width));
+			cv::Mat bgr, labels, stats, centroids;
+			SceneTruth truth;
+			scene.render(i, bgr, truth);
+			const cv::Mat skin = ycrcb_skin_pixels(bgr)(roi) | skin_pixels(bgr)(roi);
+			cv::connectedComponentsWithStats(skin, labels, stats, centroids, 8);
+			const int ball = labels.at<int>(ball_in_roi);
+			ASSERT_NE(ball, 0) << "the ball is skin-coloured";
+			const cv::Rect ball_box(stats.at<int>(ball, cv::CC_STAT_LEFT),
+						stats.at<int>(ball, cv::CC_STAT_TOP),
+						stats.at<int>(ball, cv::CC_STAT_WIDTH),
+						stats.at<int>(ball, cv::CC_STAT_HEIGHT));
+			EXPECT_LE(ball_box.width, 2.0 * radius + 2.0) << "joined to something";
+			EXPECT_LE(ball_box.height, 2.0 * radius + 2.0) << "joined to something";
+			EXPECT_GT(stats.at<int>(ball, cv::CC_STAT_AREA),
+				  0.9 * CV_PI * radius * radius);
+			// The right hand is in the ROI, visible, and not the ball.
+			ASSERT_TRUE(truth.right.visible);
+			const cv::Mat others = (labels != ball) & skin;
+			ASSERT_GT(cv::countNonZero(others), 300 * px * px);
+			const cv::Point hand = cv::Point(cvRound(truth.right.centre.x),
+							 cvRound(truth.right.centre.y)) -
+					       roi.tl();
+			if (cv::Rect(cv::Point(), roi.size()).contains(hand) &&
+			    skin.at<uchar>(hand)) {
+				EXPECT_NE(labels.at<int>(hand), ball);
+			}
+			cv::Mat distance;
+			cv::distanceTransform(labels != ball, distance, cv::DIST_L2,
+					      cv::DIST_MASK_PRECISE);
+			double gap = 0.0;
+			cv::minMaxLoc(distance, &gap, nullptr, nullptr, nullptr, others);
+			closest = std::min(closest, gap);
+			// 4 units of non-skin between pixel centres 5 units apart (at 640x480).
+			EXPECT_GE(gap, std::max(2.0, 4.0 * px) + 1.0);
+		}
+		std::cout << "[ NOTE     ] wristband: closest skin to the ball in frames 60-90: "
+			  << closest << " px at " << size.width << "x" << size.height << "\n";
+		// Close enough to look touching.
+		EXPECT_LT(closest, 12.0 * px);
+	}
+}
+
+// The right hand darts to the ball (most of the way in 6 frames, then stops dead), leaves
+// the frame at the bottom for at least 15 frames while the left stays in view, and
+// comes back right of the face.
+TEST(SyntheticScene, WristbandRightHandDartsLeavesAndReturnsOnTheFarSide)
+{
+	for (const cv::Size size : {cv::Size(640, 480), cv::Size(320, 240)}) {
+		const SyntheticScene scene("wristband", size);
+		SCOPED_TRACE("at " + std::to_string(size.width));
+		ASSERT_EQ(scene.frame_count(), 200);
+		std::vector<SceneTruth> truths(scene.frame_count());
+		for (int i = 0; i < scene.frame_count(); ++i) {
+			cv::Mat bgr;
+			scene.render(i, bgr, truths[i]);
+		}
+		const cv::Point2d start = truths[60].right.centre, rest = truths[67].right.centre;
+		const double dart = cv::norm(rest - start);
+		EXPECT_GT(dart, 60.0 * size.width / 640.0);
+		EXPECT_LT(cv::norm(truths[66].right.centre - rest), 0.2 * dart)
+			<< "most of the way in 6 frames";
+		for (int i = 67; i < 80; ++i)
+			EXPECT_EQ(truths[i].right.centre, rest) << "at rest, frame " << i;
+
+		int longest = 0, run = 0, first_hidden = -1;
+		for (int i = 0; i < scene.frame_count(); ++i) {
+			const SceneTruth &t = truths[i];
+			EXPECT_TRUE(t.left.visible) << "frame " << i;
+			EXPECT_EQ(t.left.occluded_fraction, 0.0) << "frame " << i;
+			EXPECT_EQ(t.right.occluded_fraction, 0.0) << "frame " << i;
+			if (!t.right.visible) {
+				if (run == 0 && first_hidden < 0)
+					first_hidden = i;
+				longest = std::max(longest, ++run);
+				EXPECT_GT(t.right.centre.y, size.height) << "below, frame " << i;
+			} else {
+				run = 0;
+			}
+		}
+		EXPECT_GE(longest, 15);
+		EXPECT_GE(first_hidden, 85);
+		EXPECT_LE(first_hidden, 100);
+
+		const double face_x = design_to_pixels({320.0, 0.0}, size).x;
+		for (int i = 140; i < scene.frame_count(); ++i) {
+			EXPECT_TRUE(truths[i].right.visible) << "frame " << i;
+			EXPECT_GT(truths[i].right.centre.x, face_x) << "frame " << i;
+			// Below the face.
+			EXPECT_GT(truths[i].right.centre.y,
+				  truths[i].face.y + truths[i].face.height)
+				<< "frame " << i;
+		}
 	}
 }

@@ -42,13 +42,48 @@ int fail(const std::string &message)
 
 std::vector<std::string> g_sets;
 
-int run_command(const std::string &uri, const std::string &preset, const std::string &debug_dir,
-		bool quiet)
+// What learning cost, counted over runs: one line for run and eval.
+struct LearningSummary {
+	TrackerStats cost;
+	std::int64_t voted = 0, reacquired = 0;
+
+	void add(const ClipRun &run)
+	{
+		cost.frames += run.stats.frames;
+		cost.seconds += run.stats.seconds;
+		cost.learning_seconds += run.stats.learning_seconds;
+		cost.sift_runs += run.stats.sift_runs;
+		for (const FrameResult &r : run.results)
+			for (const HandEstimate &h : r.hands) {
+				voted += h.event == HandEvent::Voted;
+				reacquired += h.event == HandEvent::Reacquired;
+			}
+	}
+	void print(std::FILE *to) const
+	{
+		if (cost.frames == 0)
+			return;
+		std::fprintf(to,
+			     "learning: %.2f SIFT runs per frame, %.2f ms per frame (%.1f %% of "
+			     "tracking), %lld hand-frames chosen by vote, %lld re-acquired\n",
+			     double(cost.sift_runs) / cost.frames,
+			     1e3 * cost.learning_seconds / cost.frames,
+			     cost.seconds > 0 ? 100.0 * cost.learning_seconds / cost.seconds : 0.0,
+			     (long long)voted, (long long)reacquired);
+	}
+};
+
+int run_command(const std::string &uri, const std::string &preset, const std::string &mode_text,
+		const std::string &debug_dir, bool quiet)
 {
 	Config config;
 	std::string error;
+	Mode mode = Mode::T;
+	if (!parse_mode(mode_text, mode, &error))
+		return fail("--mode: " + error);
 	if (!Config::from_preset_and_overrides(preset, g_sets, config, &error))
 		return fail(error);
+	config.mode = mode;
 	ClipRun run;
 	using Clock = std::chrono::steady_clock;
 	Clock::time_point first_done, last_done;
@@ -70,8 +105,12 @@ int run_command(const std::string &uri, const std::string &preset, const std::st
 			for (Side s : kSides) {
 				const HandEstimate &h = r.hand(s);
 				if (h.has_position)
-					std::printf("  %s %.1f %.1f %s", side_name(s), h.ellipse.cx,
-						    h.ellipse.cy, state_name(h.state));
+					std::printf("  %s %.1f %.1f %s%s%s", side_name(s),
+						    h.ellipse.cx, h.ellipse.cy, state_name(h.state),
+						    h.event == HandEvent::None ? "" : " ",
+						    h.event == HandEvent::None
+							    ? ""
+							    : event_name(h.event));
 				else
 					std::printf("  %s - - %s", side_name(s),
 						    state_name(h.state));
@@ -99,6 +138,11 @@ int run_command(const std::string &uri, const std::string &preset, const std::st
 	const double seconds = std::chrono::duration<double>(last_done - first_done).count();
 	std::fprintf(stderr, "handtrack run: %zu frames, %.1f fps on one thread\n", n,
 		     n > 1 && seconds > 0 ? double(n - 1) / seconds : 0.0);
+	if (mode == Mode::DTL) {
+		LearningSummary learning;
+		learning.add(run);
+		learning.print(stderr);
+	}
 	return 0;
 }
 
@@ -115,8 +159,11 @@ void print_trace(const std::string &name, double radius, const ClipRun &run,
 		for (Side s : kSides) {
 			const auto &e = run.positions[f][index(s)];
 			const auto &l = labels[f].hand[index(s)];
-			std::printf(" | %c %-8s", side_name(s)[0],
-				    state_name(run.results[f].hand(s).state));
+			const HandEstimate &h = run.results[f].hand(s);
+			std::printf(" | %c %-8s%c", side_name(s)[0], state_name(h.state),
+				    h.event == HandEvent::Voted        ? 'V'
+				    : h.event == HandEvent::Reacquired ? 'R'
+								       : ' ');
 			if (e)
 				std::printf(" est %6.1f %6.1f", e->x, e->y);
 			else
@@ -223,9 +270,6 @@ int eval_command(const EvalOptions &o)
 	Mode mode = Mode::T;
 	if (!parse_mode(o.mode, mode, &error))
 		return fail("--mode: " + error);
-	if (mode == Mode::DTL)
-		return fail("--mode DTL: not available yet: T (tracking) and DT (detection) are "
-			    "built; DTL comes with the learning phase");
 	if (!Config::from_preset_and_overrides(o.preset, g_sets, config, &error))
 		return fail(error);
 	config.mode = mode;
@@ -234,6 +278,7 @@ int eval_command(const EvalOptions &o)
 		return fail(error);
 
 	std::vector<ClipScore> scores;
+	LearningSummary learning;
 	Progress progress(stderr_is_terminal());
 	for (size_t i = 0; i < clips.size(); ++i) {
 		const ClipEntry &c = clips[i];
@@ -261,6 +306,7 @@ int eval_command(const EvalOptions &o)
 				     "handtrack: warning: %s decoded %zu frames, labels have %zu\n",
 				     c.name.c_str(), run.positions.size(), labels.size());
 		scores.push_back(score_clip(c.name, c.shoulder_px / 10.0, run.positions, labels));
+		learning.add(run);
 		if (o.trace)
 			print_trace(c.name, c.shoulder_px / 10.0, run, labels);
 	}
@@ -286,6 +332,8 @@ int eval_command(const EvalOptions &o)
 	std::printf("overall: mean_lambda %.3f over %d hands, success_rate %.3f, swaps %d\n",
 		    overall.mean_lambda, overall.evaluated_hands, overall.success_rate,
 		    overall.swaps);
+	if (mode == Mode::DTL)
+		learning.print(stdout);
 
 	if (!o.json.empty()) {
 		nlohmann::json j;
@@ -457,11 +505,12 @@ int main(int argc, char **argv)
 	CLI::App app{"handtrack: tools for the two-hand tracker (run a source, evaluate on clips)"};
 	app.require_subcommand(1);
 
-	std::string run_uri = "synthetic", run_preset = "default", run_debug;
+	std::string run_uri = "synthetic", run_preset = "default", run_mode = "T", run_debug;
 	auto *run = app.add_subcommand("run", "Track a source and print both hands per frame");
 	run->add_option("--source", run_uri, "file:PATH or synthetic[:SCENE]")
 		->capture_default_str();
 	run->add_option("--preset", run_preset, "thesis or default")->capture_default_str();
+	run->add_option("--mode", run_mode, "Configuration: T, DT or DTL")->capture_default_str();
 	run->add_option("--overlay", run_debug,
 			"Write an overlay PNG per frame into this directory");
 	bool run_quiet = false;
@@ -470,7 +519,7 @@ int main(int argc, char **argv)
 	EvalOptions eo;
 	auto *eval =
 		app.add_subcommand("eval", "Score tracking on annotated clips (ALGORITHM.md 4)");
-	eval->add_option("--mode", eo.mode, "Configuration: T or DT")->capture_default_str();
+	eval->add_option("--mode", eo.mode, "Configuration: T, DT or DTL")->capture_default_str();
 	eval->add_option("--preset", eo.preset, "thesis or default")->capture_default_str();
 	eval->add_option("--clips", eo.clips, "Directory with clips.csv and labels/")->required();
 	eval->add_option("--json", eo.json, "Write the scores as JSON to this file");
@@ -514,7 +563,7 @@ int main(int argc, char **argv)
 	if (const int code = run_detect_commands(); code >= 0)
 		return code;
 	if (*run)
-		return run_command(run_uri, run_preset, run_debug, run_quiet);
+		return run_command(run_uri, run_preset, run_mode, run_debug, run_quiet);
 	if (*eval)
 		return eval_command(eo);
 	if (*watch)

@@ -33,7 +33,9 @@ int main(int argc, char **argv)
 		       "UNIX socket to serve (default $XDG_RUNTIME_DIR/handtrack.sock, or "
 		       "/run/handtrack/handtrack.sock as root)");
 	app.add_option("--mode", o.mode,
-		       "Pipeline configuration: T (tracking), DT (detection + tracking)")
+		       "Pipeline configuration: T (tracking), DT (detection + tracking), DTL "
+		       "(detection + "
+		       "tracking + learning)")
 		->capture_default_str();
 	app.add_option("--preset", o.preset, "Parameter preset: default or thesis")
 		->capture_default_str();

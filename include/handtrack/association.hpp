@@ -27,6 +27,18 @@ struct Association {
 	std::vector<char> supported;
 	// shared[h][c]: pixels of cluster c assigned to hypothesis h.
 	std::array<std::vector<int>, 2> shared;
+	// moments[h][c]: the moments of those pixels (rules 1 and 2), so another
+	// stage may choose a different cluster for a hypothesis (take()).
+	std::array<std::vector<PixelMoments>, 2> moments;
+
+	// Hypothesis h takes cluster c instead of rule 3's choice: the learning
+	// phase's vote. c must share pixels with h.
+	void take(int h, int c);
+	// The clusters sharing pixels with hypothesis h.
+	void sharing(int h, std::vector<int> &out) const;
+
+	// Scratch of associate(), kept so that the steady state allocates nothing.
+	std::array<std::vector<PixelMoments>, 2> inside_moments;
 };
 
 // The clusters that support no hypothesis and that no hypothesis took: the

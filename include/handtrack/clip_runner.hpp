@@ -4,6 +4,7 @@
 
 #include "handtrack/config.hpp"
 #include "handtrack/source.hpp"
+#include "handtrack/tracker.hpp"
 #include "handtrack/types.hpp"
 
 #include <array>
@@ -22,6 +23,7 @@ struct ClipRun {
 	std::vector<FrameResult> results;
 	std::vector<SceneTruth> truth; // synthetic sources only
 	int faces_detected = 0;
+	TrackerStats stats; // what tracking the source cost
 };
 
 // on_frame(i, total) is called after each frame (total = -1 when unknown).

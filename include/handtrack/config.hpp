@@ -167,6 +167,49 @@ struct DetectionConfig {
 	bool source_resolution = false;
 };
 
+// Learning phase (ALGORITHM.md section 3): SIFT features of each confirmed
+// hand go into that hand's own database; they choose among the clusters a
+// prediction meets, and re-acquire a lost hand with its identity.
+struct LearningConfig {
+	// Learn from each tracked hand the detector confirms, every N frames
+	// (the thesis: every frame).
+	int learn_every = 1;
+	double box_enlarge = 0.25; // the box grows by this fraction of its size (a quarter)
+	int capacity = 500;        // descriptors per hand's database (fixed memory)
+	// SIFT (Lowe 2004) as cv::SIFT: at most this many keypoints per region
+	// (0 = all), and its contrast threshold.
+	int sift_features = 0;
+	double sift_contrast = 0.04;
+	// Regions are taken from the frame as captured, and scaled so that their
+	// longer side is at most max_region pixels (0 = no limit).
+	bool source_resolution = false;
+	int max_region = 0;
+	// FLANN randomised KD-trees (Muja & Lowe 2009): trees, and leaves checked per query.
+	int flann_trees = 4;
+	int flann_checks = 32;
+	// Matches kept: distance below twice the minimum (the thesis), and, when
+	// above zero, below this absolute L2 distance too.
+	double max_match_distance = 0.0;
+	// A new feature whose nearest neighbour in the other hand's database is
+	// nearer than this sits in both: it goes into neither, and the other's
+	// copy is dropped (the thesis' future work; 0 = off).
+	double overlap_distance = 0.0;
+	// Re-acquire a lost hand on the candidate with the most votes, if at least this many.
+	int recover_min_votes = 1;
+	// For this many frames after a hand with a database is lost, the start
+	// rule may give it only a candidate of which at least hold_moving_fraction
+	// of the pixels move (hands move; a skin-coloured object at rest beside
+	// where the hand was does not); else only its database re-acquires it.
+	// 0 = no hold.
+	int recover_only_frames = 0;
+	double hold_moving_fraction = 0.5;
+	// When the detector calls exactly one of a prediction's clusters a hand,
+	// that one is taken without a vote (the thesis).
+	bool detector_decides = true;
+	// Candidates matched per hand and frame, largest first (bounds the cost).
+	int max_candidates = 4;
+};
+
 // The pipeline configuration of the thesis' three prototypes.
 enum class Mode { T, DT, DTL };
 const char *mode_name(Mode m);
@@ -185,6 +228,7 @@ struct Config {
 	ClusterConfig clusters;
 	TrackingConfig tracking;
 	DetectionConfig detection;
+	LearningConfig learning;
 
 	static Config thesis();
 	static Config defaults();

@@ -55,6 +55,16 @@ public:
 	// reports its last position as lost until a candidate restarts it.
 	void lose(Side s);
 	bool active(Side s) const { return hands_[index(s)].active; }
+	// Starts hand s on cluster c: the learning phase's re-acquisition.
+	void start_on(Side s, const Cluster &c, const cv::Mat &labels);
+	// While its feature database may still find it, a held hand is started by
+	// initialise() only on a candidate of which at least this fraction of
+	// pixels moves (FaceSides with motion known; never otherwise), so that a
+	// still skin-coloured object cannot take its identity. 0 = not held.
+	void hold(Side s, double min_moving_fraction)
+	{
+		hands_[index(s)].held = min_moving_fraction;
+	}
 
 	// The thesis' initial rule: the cluster nearest the image's bottom-left
 	// corner is RIGHT, the one nearest the bottom-right is LEFT. Returns the
@@ -75,6 +85,7 @@ private:
 		bool started_now = false; // by initialise, since the last update
 		std::vector<cv::Point> hull;
 		bool ever = false;
+		double held = 0.0;
 		cv::Mat templ; // grey patch of the hand, last seen on its own
 		cv::Point2d centre_in_templ;
 	};

@@ -19,11 +19,11 @@ namespace handtrack
 {
 
 constexpr int kProtoMajor = 1;
-constexpr int kProtoMinor = 0;
+constexpr int kProtoMinor = 1; // 1.1: a hand's "event" (DTL)
 // Longest request line accepted, without its "\n": a bound for the daemon's read buffer too.
 constexpr std::size_t kMaxRequestBytes = 1024;
 
-// {"class":"VERSION","release":..,"proto_major":1,"proto_minor":0}
+// {"class":"VERSION","release":..,"proto_major":1,"proto_minor":1}
 std::string version_message(const std::string &release);
 
 struct ReportContext {

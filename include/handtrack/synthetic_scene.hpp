@@ -58,6 +58,11 @@ public:
 	// Deterministic: the same index always gives the same pixels, in any order, from any
 	// instance. Throws std::out_of_range unless 0 <= index < frame_count().
 	void render(int index, cv::Mat &bgr, SceneTruth &truth) const;
+	// The pixels of the right hand's wristband that frame index shows (CV_8U, size(), 255
+	// on the band; the parts under the palm or outside the frame excluded). All zero in
+	// every scene but "wristband". Renders the frame to find them, so it is as slow as
+	// render(). Throws std::out_of_range as render() does.
+	cv::Mat band_mask(int index) const;
 
 private:
 	enum class Kind {
@@ -68,13 +73,16 @@ private:
 		Distractor,
 		Illumination,
 		FaceTurn,
-		Rwth
+		Rwth,
+		Wristband
 	};
 	enum class HeadView { Frontal, Profile, Back };
 	struct HandPose;  // defined in synthetic_scene.cpp
 	struct FramePlan; // everything that moves in one frame, from the index alone
 
 	FramePlan plan(int index) const;
+	// render() and band_mask(): band, when not null, receives the visible band pixels.
+	void draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::Mat *band) const;
 	void render_backgrounds();
 	cv::Point2d to_pixels(cv::Point2d design) const { return origin_ + design * scale_; }
 

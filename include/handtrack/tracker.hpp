@@ -8,6 +8,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -20,6 +21,14 @@ struct TrackerDebug {
 	cv::Mat skin_prob, skin, foreground, fg_skin, labels;
 };
 
+// What the frames so far cost, for the tools' reports (not for tests).
+struct TrackerStats {
+	std::int64_t frames = 0;
+	double seconds = 0.0;          // in process()
+	double learning_seconds = 0.0; // of which in the learning phase (DTL)
+	std::int64_t sift_runs = 0;    // SIFT extractions (DTL)
+};
+
 class Tracker
 {
 public:
@@ -30,6 +39,7 @@ public:
 	// bgr: CV_8UC3 frame. Positions in the result are in this frame's pixels.
 	FrameResult process(const cv::Mat &bgr);
 	const TrackerDebug &debug() const;
+	const TrackerStats &stats() const;
 	const Config &config() const;
 	void reset();
 

@@ -41,8 +41,17 @@ enum class HandState : int {
 };
 const char *state_name(HandState s);
 
+// How the learning phase (DTL) decided a hand this frame, if it did.
+enum class HandEvent : int {
+	None = 0,
+	Voted = 1,      // its prediction met several clusters; the features' vote chose one
+	Reacquired = 2, // it was lost; its feature database found it again
+};
+const char *event_name(HandEvent e); // "none", "voted", "reacquired"
+
 struct HandEstimate {
 	HandState state = HandState::Lost;
+	HandEvent event = HandEvent::None;
 	bool has_position = false; // false until the hand was first found
 	Ellipse ellipse;           // last known ellipse (held while lost)
 	double confidence = 0.0;   // 0..1

@@ -1,0 +1,164 @@
+#include "handtrack/hand_learner.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace handtrack
+{
+
+HandLearner::HandLearner(const LearningConfig &config)
+    : config_(config),
+      databases_{FeatureDatabase(config.capacity, config.flann_trees, config.flann_checks),
+		 FeatureDatabase(config.capacity, config.flann_trees, config.flann_checks)},
+      sift_(cv::SIFT::create(config.sift_features, 3, config.sift_contrast))
+{
+}
+
+void HandLearner::reset()
+{
+	for (FeatureDatabase &db : databases_)
+		db.clear();
+	regions_used_ = 0;
+}
+
+void HandLearner::set_frame(const cv::Mat &grey, const cv::Mat *source, double source_scale,
+			    std::int64_t frame)
+{
+	grey_ = grey;
+	source_ = source;
+	source_scale_ = source_scale;
+	frame_ = frame;
+	regions_used_ = 0;
+}
+
+cv::Rect HandLearner::region(const cv::Rect &box, double enlarge, const cv::Size &frame)
+{
+	const double w = box.width * (1.0 + enlarge), h = box.height * (1.0 + enlarge);
+	const double cx = box.x + box.width / 2.0, cy = box.y + box.height / 2.0;
+	const cv::Rect grown(cvFloor(cx - w / 2.0), cvFloor(cy - h / 2.0), cvCeil(w), cvCeil(h));
+	return grown & cv::Rect(cv::Point(), frame);
+}
+
+const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const Cluster &c)
+{
+	for (size_t i = 0; i < regions_used_; ++i)
+		if (regions_[i].label == c.label && regions_[i].box == c.box)
+			return regions_[i];
+	if (regions_used_ == regions_.size())
+		regions_.emplace_back();
+	Features &f = regions_[regions_used_++];
+	f.label = c.label;
+	f.box = c.box;
+	f.at.clear();
+
+	const cv::Rect r = region(c.box, config_.box_enlarge, grey_.size());
+	// Where the region is read: the processing frame, or the captured one.
+	cv::Rect src = r;
+	double to_processing = 1.0; // processing pixels per pixel of the read region
+	const bool from_source = config_.source_resolution && source_ && source_scale_ != 1.0;
+	if (from_source) {
+		const double k = 1.0 / source_scale_;
+		src = cv::Rect(int(r.x * k), int(r.y * k), int(std::ceil(r.width * k)),
+			       int(std::ceil(r.height * k))) &
+		      cv::Rect(cv::Point(), source_->size());
+		cv::cvtColor((*source_)(src), crop_grey_, cv::COLOR_BGR2GRAY);
+		to_processing = source_scale_;
+	} else {
+		grey_(r).copyTo(crop_grey_);
+	}
+	const cv::Mat *image = &crop_grey_;
+	double shrink = 1.0; // read-region pixels per SIFT pixel
+	const int longer = std::max(src.width, src.height);
+	if (config_.max_region > 0 && longer > config_.max_region) {
+		shrink = double(longer) / config_.max_region;
+		cv::resize(crop_grey_, crop_scaled_,
+			   cv::Size(std::max(1, cvRound(src.width / shrink)),
+				    std::max(1, cvRound(src.height / shrink))),
+			   0, 0, cv::INTER_AREA);
+		image = &crop_scaled_;
+	}
+	keypoints_.clear();
+	if (image->cols >= 8 && image->rows >= 8) {
+		sift_->detectAndCompute(*image, cv::noArray(), keypoints_, f.descriptors);
+		++sift_runs_;
+	} else {
+		f.descriptors.release();
+	}
+	for (const cv::KeyPoint &k : keypoints_) {
+		const double x = (src.x + k.pt.x * shrink) * to_processing;
+		const double y = (src.y + k.pt.y * shrink) * to_processing;
+		f.at.emplace_back(std::clamp(cvFloor(x), 0, labels.cols - 1),
+				  std::clamp(cvFloor(y), 0, labels.rows - 1));
+	}
+	if (f.descriptors.rows != int(f.at.size()))
+		f.descriptors.release(), f.at.clear();
+	return f;
+}
+
+int HandLearner::learn(Side s, const cv::Mat &labels, const Cluster &c)
+{
+	const Features &f = features(labels, c);
+	if (f.descriptors.empty())
+		return 0;
+	FeatureDatabase &mine = databases_[size_t(index(s))];
+	FeatureDatabase &theirs = databases_[size_t(index(other(s)))];
+	// A keypoint on another cluster's pixels belongs to that cluster (the
+	// other hand, a skin-coloured object beside this one), not to this hand.
+	keep_.resize(size_t(f.descriptors.rows));
+	for (size_t i = 0; i < f.at.size(); ++i) {
+		const int l = labels.at<int>(f.at[i]);
+		keep_[i] = l == 0 || l == c.label;
+	}
+	if (config_.overlap_distance > 0 && !theirs.empty()) {
+		theirs.nearest(f.descriptors, matches_);
+		drop_.clear();
+		for (const FeatureMatch &m : matches_)
+			if (m.entry >= 0 && m.distance < config_.overlap_distance) {
+				keep_[size_t(m.query)] = 0;
+				drop_.push_back(m.entry);
+			}
+		for (int e : drop_)
+			theirs.remove(e);
+	}
+	mine.add(f.descriptors, &keep_, frame_);
+	return int(std::count(keep_.begin(), keep_.end(), 1));
+}
+
+void HandLearner::vote(Side s, const cv::Mat &labels, const std::vector<Cluster> &clusters,
+		       const std::vector<int> &candidates, std::vector<int> &votes)
+{
+	votes.assign(candidates.size(), 0);
+	FeatureDatabase &db = databases_[size_t(index(s))];
+	if (db.empty())
+		return;
+	if (candidate_matches_.size() < candidates.size())
+		candidate_matches_.resize(candidates.size());
+	float smallest = std::numeric_limits<float>::infinity();
+	for (size_t i = 0; i < candidates.size(); ++i) {
+		const Features &f = features(labels, clusters[size_t(candidates[i])]);
+		db.nearest(f.descriptors, candidate_matches_[i]);
+		for (const FeatureMatch &m : candidate_matches_[i])
+			if (m.entry >= 0)
+				smallest = std::min(smallest, m.distance);
+	}
+	const double limit = config_.max_match_distance;
+	for (size_t i = 0; i < candidates.size(); ++i) {
+		const Cluster &c = clusters[size_t(candidates[i])];
+		const Features &f = features(labels, c);
+		for (const FeatureMatch &m : candidate_matches_[i]) {
+			// Below twice the smallest; the smallest itself always counts
+			// (a distance of 0 would otherwise keep nothing).
+			const bool near = m.distance < 2.0f * smallest || m.distance == smallest;
+			if (m.entry < 0 || !near || (limit > 0 && m.distance > limit))
+				continue;
+			const cv::Point p = f.at[size_t(m.query)];
+			votes[i] += labels.at<int>(p) == c.label ? 2 : 1;
+			db.touch(m.entry, frame_);
+		}
+	}
+}
+
+} // namespace handtrack
