@@ -74,6 +74,6 @@ endif()
 
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
-	add_executable(handtrack_bench bench/lbp_bench.cpp)
+	add_executable(handtrack_bench bench/lbp_bench.cpp bench/learning_bench.cpp)
 	target_link_libraries(handtrack_bench PRIVATE handtrack benchmark::benchmark)
 endif()

@@ -80,6 +80,9 @@ Config Config::defaults()
 	c.learning.max_match_distance = 200;
 	c.learning.recover_min_votes = 6;
 	c.learning.recover_only_frames = 150;
+	c.learning.learn_every = 3;
+	c.learning.overlap_distance = 150;
+	c.learning.overturn_min_votes = 6;
 	return c;
 }
 
@@ -405,6 +408,8 @@ const std::vector<Field> &fields()
 		v.push_back(make_field(le, "max_region", &Config::learning, &L::max_region));
 		v.push_back(make_field(le, "flann_trees", &Config::learning, &L::flann_trees));
 		v.push_back(make_field(le, "flann_checks", &Config::learning, &L::flann_checks));
+		v.push_back(make_field(le, "rebuild_fraction", &Config::learning,
+				       &L::rebuild_fraction));
 		v.push_back(make_field(le, "max_match_distance", &Config::learning,
 				       &L::max_match_distance));
 		v.push_back(make_field(le, "overlap_distance", &Config::learning,
@@ -415,6 +420,9 @@ const std::vector<Field> &fields()
 				       &L::recover_only_frames));
 		v.push_back(make_field(le, "hold_moving_fraction", &Config::learning,
 				       &L::hold_moving_fraction));
+		v.push_back(make_field(le, "vote_margin", &Config::learning, &L::vote_margin));
+		v.push_back(make_field(le, "overturn_min_votes", &Config::learning,
+				       &L::overturn_min_votes));
 		v.push_back(make_field(le, "detector_decides", &Config::learning,
 				       &L::detector_decides));
 		v.push_back(
@@ -529,10 +537,13 @@ bool Config::validate(std::string *error) const
 		{"learning.max_region", double(learning.max_region), 0, 8192},
 		{"learning.flann_trees", double(learning.flann_trees), 1, 64},
 		{"learning.flann_checks", double(learning.flann_checks), 1, 1e6},
+		{"learning.rebuild_fraction", learning.rebuild_fraction, 0, 1},
 		{"learning.max_match_distance", learning.max_match_distance, 0, 1e4},
 		{"learning.overlap_distance", learning.overlap_distance, 0, 1e4},
 		{"learning.recover_min_votes", double(learning.recover_min_votes), 1, 1e6},
 		{"learning.recover_only_frames", double(learning.recover_only_frames), 0, 1e9},
+		{"learning.vote_margin", learning.vote_margin, 1, 1e6},
+		{"learning.overturn_min_votes", double(learning.overturn_min_votes), 1, 1e6},
 		{"learning.hold_moving_fraction", learning.hold_moving_fraction, 0.01, 1},
 		{"learning.max_candidates", double(learning.max_candidates), 1, 1000},
 	};

@@ -10,9 +10,10 @@ namespace handtrack
 {
 
 HandLearner::HandLearner(const LearningConfig &config)
-    : config_(config),
-      databases_{FeatureDatabase(config.capacity, config.flann_trees, config.flann_checks),
-		 FeatureDatabase(config.capacity, config.flann_trees, config.flann_checks)},
+    : config_(config), databases_{FeatureDatabase(config.capacity, config.flann_trees,
+						  config.flann_checks, config.rebuild_fraction),
+				  FeatureDatabase(config.capacity, config.flann_trees,
+						  config.flann_checks, config.rebuild_fraction)},
       sift_(cv::SIFT::create(config.sift_features, 3, config.sift_contrast))
 {
 }
@@ -64,7 +65,10 @@ const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const 
 		src = cv::Rect(int(r.x * k), int(r.y * k), int(std::ceil(r.width * k)),
 			       int(std::ceil(r.height * k))) &
 		      cv::Rect(cv::Point(), source_->size());
-		cv::cvtColor((*source_)(src), crop_grey_, cv::COLOR_BGR2GRAY);
+		if (src.empty())
+			crop_grey_.release();
+		else
+			cv::cvtColor((*source_)(src), crop_grey_, cv::COLOR_BGR2GRAY);
 		to_processing = source_scale_;
 	} else {
 		grey_(r).copyTo(crop_grey_);

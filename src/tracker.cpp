@@ -12,6 +12,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <chrono>
 
 namespace handtrack
@@ -170,6 +171,15 @@ struct Tracker::Impl {
 			learner->vote(s, dbg.labels, found, pool, votes);
 			const int best = unique_best(votes, 1);
 			if (best < 0)
+				continue;
+			// Overturning rule 3 takes vote_margin times its choice's votes,
+			// and at least overturn_min_votes.
+			const auto ruled = std::find(pool.begin(), pool.end(), assoc.cluster[h]);
+			const int ruled_votes =
+				ruled == pool.end() ? 0 : votes[size_t(ruled - pool.begin())];
+			if (pool[size_t(best)] != assoc.cluster[h] &&
+			    (votes[size_t(best)] < config.learning.vote_margin * ruled_votes ||
+			     votes[size_t(best)] < config.learning.overturn_min_votes))
 				continue;
 			assoc.take(h, pool[size_t(best)]);
 			events[h] = HandEvent::Voted;

@@ -644,6 +644,7 @@ TEST_F(DaemonTest, LearningModeSaysWhenAHandIsReacquired)
 		reacquired += r["right"].value("event", "") == "reacquired";
 	}
 	EXPECT_GE(reacquired, 1);
-	if (have_jsonschema())
+	if (have_jsonschema()) {
 		EXPECT_EQ(schema_violations(lines, dir_.path() + "/dtl.jsonl"), 0);
+	}
 }

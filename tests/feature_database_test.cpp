@@ -208,3 +208,49 @@ TEST(FeatureDatabase, AnEmptyDatabaseMatchesNothing)
 	db.nearest(row_of(1.0f), found);
 	EXPECT_EQ(found[0].entry, -1);
 }
+
+TEST(FeatureDatabase, NewEntriesAreFoundBeforeTheIndexIsRebuilt)
+{
+	// 100 entries indexed; 20 more (a fifth: below the rebuild fraction of a
+	// quarter) are searched by brute force beside the index, and found exactly.
+	cv::Mat pool = real_descriptors(130);
+	if (pool.empty()) {
+		pool.create(130, FeatureDatabase::kDescriptorSize, CV_32F);
+		cv::RNG(3).fill(pool, cv::RNG::UNIFORM, 0, 255);
+	}
+	FeatureDatabase db(200, 4, 64, 0.25);
+	db.add(pool.rowRange(0, 100), nullptr, 1);
+	std::vector<FeatureMatch> found;
+	db.nearest(pool.rowRange(0, 1), found);
+	ASSERT_EQ(db.rebuilds(), 1);
+	db.add(pool.rowRange(100, 120), nullptr, 2);
+	EXPECT_EQ(db.staged(), 20);
+	db.nearest(pool.rowRange(100, 120), found);
+	EXPECT_EQ(db.rebuilds(), 1); // not rebuilt
+	for (const FeatureMatch &m : found) {
+		EXPECT_EQ(m.entry, 100 + m.query);
+		EXPECT_EQ(m.distance, 0.0f);
+	}
+	// A removed indexed entry is never answered, though the index still holds it.
+	db.remove(5);
+	db.nearest(pool.rowRange(5, 6), found);
+	EXPECT_NE(found[0].entry, 5);
+	EXPECT_EQ(found[0].entry, brute_nearest(db, pool.ptr<float>(5)).first);
+	// Past a quarter of the index (26 staged > 25), the next lookup rebuilds.
+	db.add(pool.rowRange(120, 126), nullptr, 3);
+	db.nearest(pool.rowRange(0, 1), found);
+	EXPECT_EQ(db.rebuilds(), 2);
+	EXPECT_EQ(db.staged(), 0);
+}
+
+TEST(FeatureDatabase, RebuildFractionZeroRebuildsOnEveryChange)
+{
+	FeatureDatabase db(10, 1, 16, 0.0);
+	std::vector<FeatureMatch> found;
+	for (int i = 1; i <= 3; ++i) {
+		db.add(row_of(float(i)), nullptr, i);
+		db.nearest(row_of(0.0f), found);
+		EXPECT_EQ(db.rebuilds(), i);
+		EXPECT_EQ(found[0].entry, 0); // value 1 is nearest to 0
+	}
+}

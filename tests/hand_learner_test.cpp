@@ -219,3 +219,47 @@ TEST(HandLearner, ExtractsARegionOncePerLabelling)
 	learner.vote(Side::Right, f.labels, f.clusters, {0}, votes);
 	EXPECT_EQ(learner.sift_runs(), 3);
 }
+
+TEST(HandLearner, ARegionOutsideTheFrameGivesNoFeaturesAndNoError)
+{
+	// A box beyond the frame's edge, read from the processing frame and from a
+	// captured frame twice its size: nothing to learn, no votes, no exception.
+	for (const bool from_source : {false, true}) {
+		LearningConfig c = config();
+		c.source_resolution = from_source;
+		HandLearner learner(c);
+		const Frame f = make_frame({60, 70});
+		cv::Mat big;
+		cv::resize(f.bgr, big, cv::Size(), 2.0, 2.0);
+		learner.set_frame(grey_of(f.bgr), &big, 0.5, 0);
+		Cluster outside;
+		outside.label = 1;
+		outside.box = cv::Rect(500, 400, 20, 20);
+		EXPECT_EQ(learner.learn(Side::Right, f.labels, outside), 0);
+		std::vector<int> votes;
+		learner.vote(Side::Right, f.labels, {outside}, {0}, votes);
+		EXPECT_EQ(votes, std::vector<int>({0}));
+		EXPECT_EQ(learner.sift_runs(), 0);
+	}
+}
+
+TEST(HandLearner, ReadsTheCapturedFrameAtItsOwnResolution)
+{
+	// The same hand in a captured frame twice the processing size: its region
+	// is read there (more pixels for SIFT), and keypoints land back on the
+	// processing frame's cluster, so the hand still outvotes the disc.
+	LearningConfig c = config();
+	c.source_resolution = true;
+	HandLearner learner(c);
+	const Frame f0 = make_frame({60, 70}), f1 = make_frame({65, 73});
+	cv::Mat big0, big1;
+	cv::resize(f0.bgr, big0, cv::Size(), 2.0, 2.0, cv::INTER_LINEAR);
+	cv::resize(f1.bgr, big1, cv::Size(), 2.0, 2.0, cv::INTER_LINEAR);
+	learner.set_frame(grey_of(f0.bgr), &big0, 0.5, 0);
+	ASSERT_GT(learner.learn(Side::Right, f0.labels, f0.clusters[0]), 4);
+	learner.set_frame(grey_of(f1.bgr), &big1, 0.5, 1);
+	std::vector<int> votes;
+	learner.vote(Side::Right, f1.labels, f1.clusters, {0, 1}, votes);
+	EXPECT_GE(votes[0], 10);
+	EXPECT_GT(votes[0], votes[1]);
+}

@@ -187,6 +187,10 @@ struct LearningConfig {
 	// FLANN randomised KD-trees (Muja & Lowe 2009): trees, and leaves checked per query.
 	int flann_trees = 4;
 	int flann_checks = 32;
+	// The index is rebuilt when the entries written since its build, or its
+	// entries changed since, pass this fraction of it; until then those are
+	// searched by brute force beside it (0 = rebuild on every change).
+	double rebuild_fraction = 0.25;
 	// Matches kept: distance below twice the minimum (the thesis), and, when
 	// above zero, below this absolute L2 distance too.
 	double max_match_distance = 0.0;
@@ -203,6 +207,11 @@ struct LearningConfig {
 	// 0 = no hold.
 	int recover_only_frames = 0;
 	double hold_moving_fraction = 0.5;
+	// A vote overturns the association's choice (rule 3) only with at least
+	// vote_margin times that cluster's votes and at least overturn_min_votes
+	// (1 and 1: any majority, the thesis).
+	double vote_margin = 1.0;
+	int overturn_min_votes = 1;
 	// When the detector calls exactly one of a prediction's clusters a hand,
 	// that one is taken without a vote (the thesis).
 	bool detector_decides = true;

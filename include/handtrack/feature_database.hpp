@@ -2,10 +2,13 @@
 // section 3): a fixed number of SIFT descriptors and a FLANN index over them.
 // Input: descriptors to add, descriptors to look up. Output: each query's
 // nearest stored descriptor and its L2 distance.
-// State: capacity x 128 floats, allocated once; the index over the live rows.
-// Cost: add and remove O(capacity) per call; a lookup first rebuilds the
-// index if the contents changed since the last one (randomised KD-trees over
-// at most capacity rows), then searches flann_checks leaves per query.
+// State: capacity x 128 floats, allocated once; a FLANN index over the rows
+// live at its last build; the entries written since (the staged ones).
+// Cost: add and remove O(capacity) per call. A lookup searches the index
+// (flann_checks leaves) and the staged entries by brute force; the index is
+// rebuilt only once the staged entries, or the indexed entries changed since,
+// pass rebuild_fraction of it, so a rebuild (about 3.5 ms for 500 rows and 4
+// trees) is paid once per that many new features, not per frame.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -33,7 +36,7 @@ class FeatureDatabase
 public:
 	static constexpr int kDescriptorSize = 128; // SIFT
 
-	FeatureDatabase(int capacity, int trees, int checks);
+	FeatureDatabase(int capacity, int trees, int checks, double rebuild_fraction = 0.25);
 	~FeatureDatabase();
 	FeatureDatabase(FeatureDatabase &&) noexcept;
 	FeatureDatabase &operator=(FeatureDatabase &&) noexcept;
@@ -61,25 +64,34 @@ public:
 	bool live(int entry) const { return live_[size_t(entry)] != 0; }
 	const float *descriptor(int entry) const { return rows_.ptr<float>(entry); }
 	std::int64_t last_used(int entry) const { return used_[size_t(entry)]; }
-	// Times the index was rebuilt (the cost the update policy keeps low).
+	// Times the index was rebuilt, and entries a lookup now searches by brute force.
 	std::int64_t rebuilds() const { return rebuilds_; }
+	int staged() const { return int(staged_.size()); }
 
 private:
 	void rebuild();
 	int free_slot() const;
+	// A slot's contents changed: it is staged, and its indexed copy (if any) stale.
+	void changed(int slot);
+	float distance_squared(const float *query, int slot) const;
 
 	cv::Mat rows_; // capacity x 128, one slot per row
 	std::vector<std::int64_t> used_;
 	std::vector<char> live_;
 	int size_ = 0;
 	int trees_, checks_;
-	// The live rows packed for the index, and each packed row's slot.
+	double rebuild_fraction_;
+	// The index: the rows live at its build, packed, and each packed row's slot.
 	cv::Mat packed_;
 	std::vector<int> packed_slot_;
 	int packed_rows_ = 0;
+	std::vector<int> slot_packed_;   // per slot: its row in packed_, or -1
+	std::vector<char> packed_stale_; // per packed row: its slot changed since
+	int stale_ = 0;
+	std::vector<int> staged_; // slots written since the build (each once)
+	std::vector<char> is_staged_;
 	cv::Mat found_index_, found_distance_;
 	std::unique_ptr<cv::flann::Index> index_;
-	bool dirty_ = true;
 	std::int64_t rebuilds_ = 0;
 };
 
