@@ -629,15 +629,17 @@ TEST_F(DaemonTest, LearningModeSaysWhenAHandIsReacquired)
 {
 	// The wristband scene: the right hand leaves the frame and comes back on the
 	// far side of a skin-coloured ball; in DTL its features find it again.
+	// 140 of its 200 frames: the hand is back by frame 122, and under
+	// ThreadSanitizer every frame counts.
 	auto d = start({"--source", "synthetic:wristband", "--fast", "--no-drop", "--mode", "DTL",
-			"--wait-clients", "1"});
+			"--frames", "140", "--wait-clients", "1"});
 	Client c(socket_);
 	ASSERT_TRUE(c.connected()) << c.error();
 	ASSERT_TRUE(c.send("?WATCH={\"enable\":true}"));
 	const std::vector<std::string> lines = c.rest();
 	EXPECT_EQ(d->wait(), 0) << d->log();
 	const std::vector<json> reports = hands_of(lines);
-	ASSERT_EQ(reports.size(), 200u);
+	ASSERT_EQ(reports.size(), 140u);
 	int reacquired = 0;
 	for (const json &r : reports) {
 		EXPECT_EQ(r["mode"], "DTL");
