@@ -31,7 +31,8 @@ target_include_directories(handtrack PUBLIC include PRIVATE src platform)
 target_link_libraries(handtrack PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json
 	Threads::Threads)
 target_compile_definitions(handtrack PUBLIC HANDTRACK_VERSION="${PROJECT_VERSION}"
-	HANDTRACK_DEFAULT_MODEL="${CMAKE_SOURCE_DIR}/models/hand_detector.yml.gz")
+	HANDTRACK_DEFAULT_MODEL="${CMAKE_SOURCE_DIR}/models/hand_detector.yml.gz"
+	HANDTRACK_DEFAULT_PROFILES="${CMAKE_SOURCE_DIR}/profiles/profiles.json")
 
 # LBP kernels: one generic source (src/simd/lbp_kernel.hpp) compiled once per
 # instruction set; src/lbp.cpp picks one at run time.
@@ -47,7 +48,8 @@ elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64|arm)")
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_LBP_NEON)
 endif()
 
-add_executable(handtrack-tool tools/handtrack.cpp tools/detect_commands.cpp)
+add_executable(handtrack-tool tools/handtrack.cpp tools/detect_commands.cpp
+	tools/bench_command.cpp)
 set_target_properties(handtrack-tool PROPERTIES OUTPUT_NAME handtrack)
 target_include_directories(handtrack-tool PRIVATE platform)
 target_link_libraries(handtrack-tool PRIVATE handtrack CLI11::CLI11)

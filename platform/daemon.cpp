@@ -164,7 +164,11 @@ int run_daemon(const DaemonOptions &options)
 	if (options.cv_threads >= 0)
 		cv::setNumThreads(options.cv_threads);
 	std::string error;
-	std::unique_ptr<FrameSource> source = open_source(options.source, &error);
+	const cv::Size capture_size = options.capture_size;
+	const auto open = [capture_size](const std::string &uri, std::string *why) {
+		return resized_source(open_source(uri, why), capture_size);
+	};
+	std::unique_ptr<FrameSource> source = open(options.source, &error);
 	if (!source) {
 		std::fprintf(stderr, "handtrackd: --source %s: %s\n", options.source.c_str(),
 			     error.c_str());
@@ -204,7 +208,7 @@ int run_daemon(const DaemonOptions &options)
 	capture_options.loop = options.loop;
 	const std::string uri = options.source;
 	CaptureThread capture(std::move(source), ring, capture_options,
-			      [uri](std::string *why) { return open_source(uri, why); });
+			      [uri, open](std::string *why) { return open(uri, why); });
 	TrackerThread tracking(*tracker, ring, capture, *publisher, options.mode);
 
 	std::fprintf(stderr,

@@ -5,6 +5,8 @@
 
 #include "handtrack/config.hpp"
 
+#include <opencv2/core.hpp>
+
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -35,7 +37,9 @@ struct DaemonOptions {
 	std::size_t ring_slots = 4;
 	std::size_t client_buffer_bytes = 256 * 1024;
 	int max_clients = 64;
-	int cv_threads = -1; // OpenCV's worker threads; -1 leaves OpenCV's default
+	int cv_threads = -1;   // OpenCV's worker threads; -1 leaves OpenCV's default
+	cv::Size capture_size; // frames resized to this first (a profile's size); empty = as
+			       // captured
 };
 
 // Runs the daemon on the calling thread (which becomes the publisher); logs to stderr.

@@ -32,6 +32,9 @@ Config Config::defaults()
 	c.face.hold_frames = 10;
 	c.face.max_jump_widths = 0.75;
 	c.face.max_centre_height = 0.5;
+	c.face.search_margin_widths = 1.6; // 0.75 jump + half of the largest size, 1.6 / 2
+	c.face.local_face_px = 40;
+	c.face.local_size_ratio = 1.2;
 
 	c.skin.hue_bins = 30;
 	c.skin.sat_bins = 32;
@@ -267,6 +270,22 @@ const std::vector<Field> &fields()
 				  [](Config &c, std::string_view s, std::string &allowed) {
 					  return parse_value(s, c.processing_width, allowed);
 				  }});
+		v.push_back(Field{"kernels",
+				  [](const Config &c) {
+					  return std::string(c.kernels == Kernels::Fast
+								     ? "fast"
+								     : "reference");
+				  },
+				  [](Config &c, std::string_view s, std::string &allowed) {
+					  allowed = "fast or reference";
+					  if (s == "fast")
+						  c.kernels = Kernels::Fast;
+					  else if (s == "reference")
+						  c.kernels = Kernels::Reference;
+					  else
+						  return false;
+					  return true;
+				  }});
 		const std::string fa = "face.", sk = "skin.", bg = "background.", cl = "clusters.",
 				  tr = "tracking.";
 		v.push_back(
@@ -290,6 +309,14 @@ const std::vector<Field> &fields()
 				       &FaceConfig::relocate_after_frames));
 		v.push_back(make_field(fa, "max_centre_height", &Config::face,
 				       &FaceConfig::max_centre_height));
+		v.push_back(make_field(fa, "search_margin_widths", &Config::face,
+				       &FaceConfig::search_margin_widths));
+		v.push_back(
+			make_field(fa, "local_face_px", &Config::face, &FaceConfig::local_face_px));
+		v.push_back(make_field(fa, "local_interval", &Config::face,
+				       &FaceConfig::local_interval));
+		v.push_back(make_field(fa, "local_size_ratio", &Config::face,
+				       &FaceConfig::local_size_ratio));
 		v.push_back(make_field(sk, "hue_bins", &Config::skin, &SkinConfig::hue_bins));
 		v.push_back(make_field(sk, "sat_bins", &Config::skin, &SkinConfig::sat_bins));
 		v.push_back(make_field(sk, "sample_radius_fraction", &Config::skin,
@@ -482,6 +509,10 @@ bool Config::validate(std::string *error) const
 		{"face.max_jump_widths", face.max_jump_widths, 0, 100},
 		{"face.relocate_after_frames", double(face.relocate_after_frames), 0, 1e9},
 		{"face.max_centre_height", face.max_centre_height, 0, 1},
+		{"face.search_margin_widths", face.search_margin_widths, 0, 100},
+		{"face.local_face_px", double(face.local_face_px), 0, 4096},
+		{"face.local_interval", double(face.local_interval), 1, 1000},
+		{"face.local_size_ratio", face.local_size_ratio, 1.0, 1.6},
 		{"skin.hue_bins", double(skin.hue_bins), 1, 180},
 		{"skin.sat_bins", double(skin.sat_bins), 1, 256},
 		{"skin.sample_radius_fraction", skin.sample_radius_fraction, 0.01, 1},

@@ -8,7 +8,10 @@
 namespace handtrack
 {
 
-FaceDetector::FaceDetector(const FaceConfig &config) : config_(config) {}
+FaceDetector::FaceDetector(const FaceConfig &config, bool search_around_face)
+    : config_(config), search_around_face_(search_around_face && config.search_margin_widths > 0)
+{
+}
 
 bool FaceDetector::load(std::string *error)
 {
@@ -40,11 +43,61 @@ std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 	frame_height_ = grey.rows;
 	cv::Rect roi(0, 0, img->cols, config_.top_half_only ? img->rows / 2 : img->rows);
 	const int min_side = std::max(12, int(config_.min_size_fraction * img->rows));
-	cascade_.detectMultiScale((*img)(roi), faces_, config_.scale_factor, config_.min_neighbors,
-				  0, cv::Size(min_side, min_side));
+	cv::Size min_size(min_side, min_side), max_size;
+	const bool local = search_around_face_ && jump_rule_holds();
+	if (local) {
+		// plausible() would reject every face outside this square or of
+		// another size, so the cascade need not look for them.
+		const double w = last_->width * scale;
+		const double cx = (last_->x + last_->width / 2.0) * scale;
+		const double cy = (last_->y + last_->height / 2.0) * scale;
+		const double r = config_.search_margin_widths * w;
+		const cv::Rect around(cvFloor(cx - r), cvFloor(cy - r), cvCeil(2 * r),
+				      cvCeil(2 * r));
+		roi &= around;
+		// The large windows around a face are the costly ones, so the sizes
+		// are kept near the known face's while the cascade keeps finding it;
+		// after a miss, every size the jump rule allows (with a pyramid step
+		// of slack either way: a group of windows straddling a bound
+		// averages to a size inside it).
+		const bool narrow = since_seen_ == 0;
+		const double ratio = narrow ? std::min(1.6, config_.local_size_ratio) : 1.6;
+		const double slack = narrow ? 1.0 : config_.scale_factor;
+		const int lo = std::max(min_side, int(std::floor(w / ratio / slack)));
+		min_size = cv::Size(lo, lo);
+		const int hi = int(std::ceil(ratio * w * slack));
+		max_size = cv::Size(hi, hi);
+		++local_searches_;
+	} else {
+		++full_searches_;
+	}
+	faces_.clear();
+	// Around a known face the region may be shrunk so that the face spans
+	// about local_face_px: the windows near a face go deep into the cascade,
+	// so their number, not the region's area, is what the search costs.
+	double k = 1.0;
+	const cv::Mat *search = img;
+	if (local && config_.local_face_px > 0 && last_->width * scale > config_.local_face_px) {
+		k = config_.local_face_px / (last_->width * scale);
+		cv::resize((*img)(roi), local_, cv::Size(), k, k, cv::INTER_AREA);
+		search = &local_;
+		const int lo = std::max(24, int(std::floor(min_size.width * k)));
+		min_size = cv::Size(lo, lo);
+		max_size = cv::Size(int(std::ceil(max_size.width * k)),
+				    int(std::ceil(max_size.height * k)));
+	}
+	const cv::Mat view = search == img ? (*img)(roi) : local_;
+	if (view.cols >= min_size.width && view.rows >= min_size.height)
+		cascade_.detectMultiScale(view, faces_, config_.scale_factor, config_.min_neighbors,
+					  0, min_size, max_size);
+	if (k != 1.0)
+		for (cv::Rect &f : faces_)
+			f = cv::Rect(cvRound(f.x / k), cvRound(f.y / k), cvRound(f.width / k),
+				     cvRound(f.height / k));
 	const double inv = 1.0 / scale;
 	std::optional<cv::Rect> best;
-	for (const cv::Rect &f : faces_) {
+	for (const cv::Rect &found : faces_) {
+		const cv::Rect f = found + roi.tl();
 		const cv::Rect full(cvRound(f.x * inv), cvRound(f.y * inv), cvRound(f.width * inv),
 				    cvRound(f.height * inv));
 		if (!plausible(full))
@@ -56,11 +109,17 @@ std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 	return best;
 }
 
+bool FaceDetector::jump_rule_holds() const
+{
+	return config_.max_jump_widths > 0.0 && last_ &&
+	       since_seen_ <= config_.relocate_after_frames;
+}
+
 bool FaceDetector::plausible(const cv::Rect &f) const
 {
 	if (f.y + f.height / 2.0 > config_.max_centre_height * frame_height_)
 		return false;
-	if (config_.max_jump_widths <= 0.0 || !last_ || since_seen_ > config_.relocate_after_frames)
+	if (!jump_rule_holds())
 		return true;
 	const double jump = std::hypot(f.x + f.width / 2.0 - (last_->x + last_->width / 2.0),
 				       f.y + f.height / 2.0 - (last_->y + last_->height / 2.0));
@@ -71,8 +130,11 @@ bool FaceDetector::plausible(const cv::Rect &f) const
 FaceDetector::Result FaceDetector::process(const cv::Mat &, const cv::Mat &grey)
 {
 	Result r;
-	const bool run =
-		config_.detect_interval <= 1 || frame_ % config_.detect_interval == 0 || !last_;
+	// Around a known face, the cascade may run less often (local_interval).
+	const long interval = search_around_face_ && jump_rule_holds()
+				      ? std::max(config_.detect_interval, config_.local_interval)
+				      : config_.detect_interval;
+	const bool run = interval <= 1 || frame_ % interval == 0 || !last_;
 	++frame_;
 	if (run) {
 		if (auto f = detect(grey)) {

@@ -1,5 +1,6 @@
 #include "handtrack/source.hpp"
 
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include <chrono>
@@ -90,7 +91,55 @@ private:
 	int next_ = 0;
 };
 
+class ResizedSource : public FrameSource
+{
+public:
+	ResizedSource(std::unique_ptr<FrameSource> inner, cv::Size size)
+	    : inner_(std::move(inner)), size_(size), scratch_(inner_->size(), CV_8UC3)
+	{
+	}
+	bool read(cv::Mat &bgr, FrameInfo &info) override
+	{
+		if (!inner_->read(scratch_, info))
+			return false;
+		bgr.create(size_, CV_8UC3);
+		cv::resize(scratch_, bgr, size_, 0, 0, cv::INTER_AREA);
+		if (info.truth) {
+			const double kx = double(size_.width) / scratch_.cols;
+			const double ky = double(size_.height) / scratch_.rows;
+			for (HandTruth *h : {&info.truth->right, &info.truth->left})
+				h->centre = cv::Point2d((h->centre.x + 0.5) * kx - 0.5,
+							(h->centre.y + 0.5) * ky - 0.5);
+			cv::Rect &f = info.truth->face;
+			f = cv::Rect(cvRound(f.x * kx), cvRound(f.y * ky), cvRound(f.width * kx),
+				     cvRound(f.height * ky));
+		}
+		return true;
+	}
+	bool can_wait() const override { return inner_->can_wait(); }
+	std::string describe() const override
+	{
+		return inner_->describe() + " at " + std::to_string(size_.width) + "x" +
+		       std::to_string(size_.height);
+	}
+	double fps() const override { return inner_->fps(); }
+	cv::Size size() const override { return size_; }
+	long frame_count() const override { return inner_->frame_count(); }
+
+private:
+	std::unique_ptr<FrameSource> inner_;
+	cv::Size size_;
+	cv::Mat scratch_;
+};
+
 } // namespace
+
+std::unique_ptr<FrameSource> resized_source(std::unique_ptr<FrameSource> source, cv::Size size)
+{
+	if (!source || size.empty() || source->size() == size)
+		return source;
+	return std::make_unique<ResizedSource>(std::move(source), size);
+}
 
 std::unique_ptr<FrameSource> open_source(std::string_view uri, std::string *error)
 {

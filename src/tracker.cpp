@@ -20,8 +20,9 @@ namespace handtrack
 
 struct Tracker::Impl {
 	explicit Impl(const Config &c)
-	    : config(c), face(c.face), skin(c.skin), background(c.background),
-	      clusters(c.clusters, c.tracking.ellipse_scale), hands(c.tracking)
+	    : config(c), face(c.face, c.kernels == Kernels::Fast), skin(c.skin),
+	      background(c.background), clusters(c.clusters, c.tracking.ellipse_scale),
+	      hands(c.tracking)
 	{
 		const int r = c.clusters.fill_skin_radius;
 		if (r > 0)
@@ -293,14 +294,26 @@ struct Tracker::Impl {
 	FrameResult process(const cv::Mat &input)
 	{
 		const auto start = std::chrono::steady_clock::now();
+		lap_start = start;
 		FrameResult r = track(input);
-		stats.seconds +=
-			std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-				.count();
+		lap(Stage::Hands);
+		stats.seconds += std::chrono::duration<double>(lap_start - start).count();
 		++stats.frames;
 		if (learner)
 			stats.sift_runs = learner->sift_runs();
+		stats.face_full_searches = face.full_searches();
+		stats.face_local_searches = face.local_searches();
 		return r;
+	}
+
+	std::chrono::steady_clock::time_point lap_start;
+	// The time since the last lap goes to stage s.
+	void lap(Stage s)
+	{
+		const auto now = std::chrono::steady_clock::now();
+		stats.stage_seconds[size_t(s)] +=
+			std::chrono::duration<double>(now - lap_start).count();
+		lap_start = now;
 	}
 
 	FrameResult track(const cv::Mat &input)
@@ -317,16 +330,21 @@ struct Tracker::Impl {
 		const cv::Mat &bgr = dbg.frame;
 		source_frame = &input;
 		source_scale = scale;
+		lap(Stage::Resize);
 		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
 		cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+		lap(Stage::Colour);
 
 		const FaceDetector::Result f = face.process(bgr, grey);
 		r.face_detected_this_frame = f.detected;
+		lap(Stage::Face);
 		if (f.detected)
 			skin.learn(hsv, *f.face);
 		skin.observe_frame(hsv);
 		skin.segment(hsv, dbg.skin_prob, dbg.skin);
+		lap(Stage::Skin);
 		background.apply(bgr, dbg.foreground);
+		lap(Stage::Background);
 		zone.reset();
 		if (f.face)
 			zone = FaceZone::around(*f.face, config.background);
@@ -393,6 +411,7 @@ struct Tracker::Impl {
 			label_and_associate(f.face);
 			r.repaired = true;
 		}
+		lap(Stage::Clusters);
 
 		using Clock = std::chrono::steady_clock;
 		Clock::duration learning{};
@@ -484,6 +503,14 @@ struct Tracker::Impl {
 		return r;
 	}
 };
+
+const char *stage_name(Stage s)
+{
+	static const char *const names[] = {"resize",     "colour",   "face", "skin",
+					    "background", "clusters", "hands"};
+	static_assert(std::size(names) == size_t(Stage::Count));
+	return names[size_t(s)];
+}
 
 Tracker::Tracker() = default;
 Tracker::~Tracker() = default;

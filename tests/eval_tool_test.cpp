@@ -326,4 +326,52 @@ TEST(EvalTool, RejectsOutOfRangeParameter)
 	EXPECT_NE(r.err.find("[0, 254]"), std::string::npos) << r.err;
 }
 
+// `handtrack bench` on the first frames of the real clips: both pipelines run the same
+// frames, the JSON carries the keys the issue names, and the figures add up.
+TEST(BenchTool, ComparesOursWithTheReferenceOnTheSameFrames)
+{
+	const fs::path eval = data_dir() / "eval";
+	if (!fs::exists(eval / "clips.csv"))
+		GTEST_SKIP() << "no real clips at " << eval << " (set HANDTRACK_DATA)";
+	const TempDir tmp;
+	ASSERT_FALSE(tmp.path().empty()) << "cannot create a temporary directory";
+	const fs::path out = tmp.path() / "bench.json";
+	const ToolResult r =
+		run_tool({"bench", "--mode", "T", "--size", "320x240", "--clips", eval.string(),
+			  "--frames", "30", "--rounds", "2", "--json", out.string()},
+			 tmp.path());
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	const nlohmann::json j = nlohmann::json::parse(read_text(out));
+	for (const char *p : {"ours", "reference"}) {
+		EXPECT_GT(j[p]["fps"].get<double>(), 0.0) << p;
+		EXPECT_GE(j[p]["p99_ms"].get<double>(), j[p]["p50_ms"].get<double>()) << p;
+		double stages = 0.0;
+		for (const auto &[name, ms] : j[p]["stage_ms"].items())
+			stages += ms.get<double>();
+		// The stages are the whole frame, measured apart: they cannot exceed it.
+		EXPECT_LE(stages, j[p]["mean_ms"].get<double>() * 1.05) << p;
+	}
+	// 30 frames of the first clip (62 frames long), twice each.
+	EXPECT_EQ(j["frames"], 30);
+	EXPECT_EQ(j["rounds"], 2);
+	EXPECT_EQ(j["tracks"]["frames"], 30);
+	EXPECT_NEAR(j["ratio"].get<double>(),
+		    j["ours"]["fps"].get<double>() / j["reference"]["fps"].get<double>(), 1e-9);
+	EXPECT_NE(r.out.find("ratio (reference time / ours)"), std::string::npos) << r.out;
+}
+
+TEST(BenchTool, RejectsABadSizeAndAnUnknownProfile)
+{
+	const TempDir tmp;
+	ASSERT_FALSE(tmp.path().empty()) << "cannot create a temporary directory";
+	ToolResult r =
+		run_tool({"bench", "--size", "640by480", "--clips", "/nonexistent"}, tmp.path());
+	EXPECT_NE(r.exit_code, 0);
+	EXPECT_NE(r.err.find("--size: '640by480'"), std::string::npos) << r.err;
+	r = run_tool({"bench", "--profile", "phone-huge", "--clips", "/nonexistent"}, tmp.path());
+	EXPECT_NE(r.exit_code, 0);
+	EXPECT_NE(r.err.find("unknown profile 'phone-huge'"), std::string::npos) << r.err;
+	EXPECT_NE(r.err.find("phone-mid"), std::string::npos) << r.err;
+}
+
 } // namespace

@@ -3,12 +3,14 @@
 //   handtrack eval --mode T --clips DIR [...]      score tracking on annotated clips
 //   handtrack watch [--socket P] [--count N]       print the daemon's reports
 //   handtrack train / detect-eval / detect-compare the hand detector (detect_commands.cpp)
+//   handtrack bench --mode DTL --size 640x480      ours against the reference (bench_command.cpp)
 #include "handtrack/clip_runner.hpp"
 #include "handtrack/config.hpp"
 #include "handtrack/evaluation.hpp"
 #include "handtrack/report.hpp"
 #include "handtrack/synthetic_scene.hpp"
 
+#include "bench_command.hpp"
 #include "detect_commands.hpp"
 #include "terminal.hpp"
 #include "unix_socket.hpp"
@@ -556,11 +558,14 @@ int main(int argc, char **argv)
 			"At the end, print the report count, seq gaps and capture-to-publish "
 			"latency p50/p99 on stderr");
 	add_detect_commands(app);
+	add_bench_command(app, g_sets);
 	for (CLI::App *sub : {run, eval, config, scenes})
 		sub->add_option("--set", g_sets, "Override a parameter: KEY=VALUE (repeatable)");
 
 	CLI11_PARSE(app, argc, argv);
 	if (const int code = run_detect_commands(); code >= 0)
+		return code;
+	if (const int code = run_bench_command(); code >= 0)
 		return code;
 	if (*run)
 		return run_command(run_uri, run_preset, run_mode, run_debug, run_quiet);

@@ -1,6 +1,7 @@
 // handtrackd: the two-hand tracking daemon. Reads a source on a capture thread, tracks on a
 // tracker thread, and publishes protocol v1 (docs/PROTOCOL.md) on a UNIX socket.
 #include "handtrack/config.hpp"
+#include "handtrack/profile.hpp"
 
 #include "daemon.hpp"
 #include "frame_ring.hpp"
@@ -66,6 +67,12 @@ int main(int argc, char **argv)
 		       "OpenCV worker threads inside the stages (0 or 1: none, the tracker thread "
 		       "alone; default: OpenCV's choice)")
 		->check(CLI::Range(0, 64));
+	std::string profile_name;
+	app.add_option(
+		"--profile", profile_name,
+		"Apply a deployment profile of profiles/profiles.json (phone-low, phone-mid, "
+		"board-high): its capture size, mode, ring slots and threads; options given "
+		"beside it win");
 	app.add_option("--max-clients", o.max_clients, "Clients served at once")
 		->check(CLI::Range(1, 1024))
 		->capture_default_str();
@@ -85,6 +92,20 @@ int main(int argc, char **argv)
 				     "using the synthetic scene, looping\n");
 	}
 	std::string error;
+	if (!profile_name.empty()) {
+		Profile p;
+		if (!find_profile(default_profiles_path(), profile_name, p, &error)) {
+			std::fprintf(stderr, "handtrackd: --profile: %s\n", error.c_str());
+			return kExitUsage;
+		}
+		if (app.count("--mode") == 0)
+			o.mode = mode_name(p.mode);
+		if (app.count("--ring-slots") == 0)
+			o.ring_slots = std::size_t(p.ring_slots);
+		if (app.count("--threads") == 0)
+			o.cv_threads = p.threads;
+		o.capture_size = p.size;
+	}
 	Mode mode = Mode::T;
 	if (!parse_mode(o.mode, mode, &error)) {
 		std::fprintf(stderr, "handtrackd: --mode: %s\n", error.c_str());

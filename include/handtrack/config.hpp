@@ -30,6 +30,19 @@ struct FaceConfig {
 	int relocate_after_frames = 30;
 	double max_centre_height =
 		1.0; // a face centre below this fraction of the height is no face
+	// While the jump rule above holds (a face known, seen at most
+	// relocate_after_frames ago), the cascade searches only a square of this
+	// many face widths either side of the known face's centre, for faces of
+	// 0.6 to 1.6 times its width: everything outside would be rejected anyway.
+	// 0 = the whole search area every time. The reference kernels ignore it.
+	double search_margin_widths = 0.0;
+	// Around a known face: shrink the region so the face spans this many
+	// pixels (0 = as is), and run the cascade every local_interval frames.
+	int local_face_px = 0;
+	int local_interval = 1;
+	// ... and, while the last search found it, look only for faces from
+	// 1/ratio to ratio times its width (after a miss: the jump rule's 1.6).
+	double local_size_ratio = 1.6;
 };
 
 struct SkinConfig {
@@ -227,10 +240,17 @@ bool parse_mode(std::string_view name, Mode &out, std::string *error);
 
 enum class Preset { Thesis, Default };
 
+// Fast: the fused and SIMD stages (colour and skin in one pass, run-length
+// labelling with moments, the face searched around the last face).
+// Reference: the same method as plain OpenCV calls and row loops; the
+// baseline `handtrack bench` measures against and the tests' oracle.
+enum class Kernels { Fast, Reference };
+
 struct Config {
 	Preset preset = Preset::Thesis;
 	Mode mode = Mode::T;      // set by the tools' --mode, not by --set
 	int processing_width = 0; // resize frames to this width before tracking; 0 = as is
+	Kernels kernels = Kernels::Fast;
 	FaceConfig face;
 	SkinConfig skin;
 	BackgroundConfig background;

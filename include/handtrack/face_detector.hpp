@@ -1,7 +1,8 @@
 // Stage 1: face. Input: BGR frame. Output: the face box, if any.
 // State: the cascade, the last face, frames since it was seen.
 // Cost: one Viola-Jones pass every detect_interval frames (the dominant cost
-// at full size, so the default preset runs it downscaled and less often).
+// at full size, so the default preset runs it downscaled and, while a face is
+// known, over a region around it for sizes near its own).
 #pragma once
 
 #include "handtrack/config.hpp"
@@ -18,7 +19,9 @@ namespace handtrack
 class FaceDetector
 {
 public:
-	explicit FaceDetector(const FaceConfig &config);
+	// search_around_face: use config.search_margin_widths (the fast kernels);
+	// false searches the whole area every time (the reference).
+	explicit FaceDetector(const FaceConfig &config, bool search_around_face = true);
 	// False (with *error) when the cascade file cannot be loaded.
 	bool load(std::string *error);
 
@@ -28,19 +31,26 @@ public:
 	};
 	Result process(const cv::Mat &bgr, const cv::Mat &grey);
 	void reset();
+	// Cascade runs so far over the whole area and over a region around the face.
+	// While around a face, the cascade runs every local_interval frames.
+	long full_searches() const { return full_searches_; }
+	long local_searches() const { return local_searches_; }
 
 private:
 	std::optional<cv::Rect> detect(const cv::Mat &grey);
 	bool plausible(const cv::Rect &face) const;
+	bool jump_rule_holds() const;
 
 	FaceConfig config_;
+	bool search_around_face_;
+	long full_searches_ = 0, local_searches_ = 0;
 	cv::CascadeClassifier cascade_;
 	std::optional<cv::Rect> last_;
 	std::vector<cv::Rect> faces_;
 	long frame_ = 0;
 	long since_seen_ = 0;
 	int frame_height_ = 0;
-	cv::Mat small_;
+	cv::Mat small_, local_;
 };
 
 } // namespace handtrack

@@ -46,4 +46,9 @@ public:
 // does not open, or an unknown scene.
 std::unique_ptr<FrameSource> open_source(std::string_view uri, std::string *error);
 
+// source's frames resized to size (INTER_AREA), for a profile's capture size on
+// sources that cannot be asked for one (recordings, scenes). Allocates its
+// scratch frame once; the source itself when size is already its own.
+std::unique_ptr<FrameSource> resized_source(std::unique_ptr<FrameSource> source, cv::Size size);
+
 } // namespace handtrack

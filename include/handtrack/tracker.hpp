@@ -8,6 +8,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -21,12 +22,28 @@ struct TrackerDebug {
 	cv::Mat skin_prob, skin, foreground, fg_skin, labels;
 };
 
+// The parts of a frame's time, in pipeline order (TrackerStats::stage_seconds).
+enum class Stage : int {
+	Resize,     // to the processing width
+	Colour,     // grey and colour bins (or HSV)
+	Face,       // the cascade
+	Skin,       // model update and back-projection
+	Background, // MOG2
+	Clusters,   // masks, labelling with moments, association (twice when repaired)
+	Hands,      // update, detector, start candidates, report
+	Count
+};
+const char *stage_name(Stage s);
+
 // What the frames so far cost, for the tools' reports (not for tests).
 struct TrackerStats {
 	std::int64_t frames = 0;
 	double seconds = 0.0;          // in process()
 	double learning_seconds = 0.0; // of which in the learning phase (DTL)
 	std::int64_t sift_runs = 0;    // SIFT extractions (DTL)
+	// Per Stage; the learning phase is counted in Hands and, apart, in learning_seconds.
+	std::array<double, std::size_t(Stage::Count)> stage_seconds{};
+	long face_full_searches = 0, face_local_searches = 0;
 };
 
 class Tracker
