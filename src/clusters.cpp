@@ -21,9 +21,9 @@ cv::Mat disc_kernel(int radius)
 
 } // namespace
 
-ClusterFinder::ClusterFinder(const ClusterConfig &config, double ellipse_scale)
-    : config_(config), ellipse_scale_(ellipse_scale), kernel_open_(disc_kernel(config.open_radius)),
-      kernel_close_(disc_kernel(config.close_radius))
+ClusterFinder::ClusterFinder(const ClusterConfig &config, double ellipse_scale, bool fast)
+    : config_(config), ellipse_scale_(ellipse_scale), fast_(fast),
+      kernel_open_(disc_kernel(config.open_radius)), kernel_close_(disc_kernel(config.close_radius))
 {
 }
 
@@ -50,6 +50,23 @@ void ClusterFinder::find(const cv::Mat &mask, int min_area, cv::Mat &labels,
 		if (!kernel_close_.empty())
 			cv::morphologyEx(cleaned_, cleaned_, cv::MORPH_CLOSE, kernel_close_);
 		src = &cleaned_;
+	}
+	if (fast_) {
+		if (!labeller_ || labeller_->max_size().width < src->cols ||
+		    labeller_->max_size().height < src->rows)
+			labeller_ = std::make_unique<ComponentLabeller>(src->size());
+		labeller_->label(*src, std::max(min_area, config_.noise_min_area), labels,
+				 components_, best_isa(), nullptr, ComponentOrder::FirstBlock);
+		for (const Component &k : components_) {
+			Cluster c;
+			c.label = int(out.size()) + 1;
+			c.area = k.area;
+			c.box = k.box;
+			c.moments = k.moments;
+			ellipse_from_moments(c.moments, ellipse_scale_, c.ellipse);
+			out.push_back(c);
+		}
+		return;
 	}
 	const int n = cv::connectedComponentsWithStats(*src, labels, stats_, centroids_, 8, CV_32S);
 	remap_.assign(n, 0);

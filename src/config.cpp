@@ -32,9 +32,11 @@ Config Config::defaults()
 	c.face.hold_frames = 10;
 	c.face.max_jump_widths = 0.75;
 	c.face.max_centre_height = 0.5;
-	c.face.search_margin_widths = 1.6; // 0.75 jump + half of the largest size, 1.6 / 2
-	c.face.local_face_px = 40;
-	c.face.local_size_ratio = 1.2;
+	// The search around the known face (FaceConfig::search_margin_widths and
+	// the local_* keys) stays off: it is 4x cheaper and scores as well on the
+	// real clips, but its boxes differ from the whole-area search's by a few
+	// pixels and the crossing scene then loses the left hand
+	// (docs/results/performance.md).
 
 	c.skin.hue_bins = 30;
 	c.skin.sat_bins = 32;

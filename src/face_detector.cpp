@@ -9,7 +9,10 @@ namespace handtrack
 {
 
 FaceDetector::FaceDetector(const FaceConfig &config, bool search_around_face)
-    : config_(config), search_around_face_(search_around_face && config.search_margin_widths > 0)
+    : config_(config),
+      search_around_face_(search_around_face &&
+			  (config.search_margin_widths > 0 || config.local_size_ratio < 1.6 ||
+			   config.local_face_px > 0 || config.local_interval > 1))
 {
 }
 
@@ -77,7 +80,9 @@ std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 	// so their number, not the region's area, is what the search costs.
 	double k = 1.0;
 	const cv::Mat *search = img;
-	if (local && config_.local_face_px > 0 && last_->width * scale > config_.local_face_px) {
+	const bool room = roi.width >= min_size.width && roi.height >= min_size.height;
+	if (room && local && config_.local_face_px > 0 &&
+	    last_->width * scale > config_.local_face_px) {
 		k = config_.local_face_px / (last_->width * scale);
 		cv::resize((*img)(roi), local_, cv::Size(), k, k, cv::INTER_AREA);
 		search = &local_;
@@ -86,8 +91,8 @@ std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 		max_size = cv::Size(int(std::ceil(max_size.width * k)),
 				    int(std::ceil(max_size.height * k)));
 	}
-	const cv::Mat view = search == img ? (*img)(roi) : local_;
-	if (view.cols >= min_size.width && view.rows >= min_size.height)
+	const cv::Mat view = !room ? cv::Mat() : search == img ? (*img)(roi) : local_;
+	if (room && view.cols >= min_size.width && view.rows >= min_size.height)
 		cascade_.detectMultiScale(view, faces_, config_.scale_factor, config_.min_neighbors,
 					  0, min_size, max_size);
 	if (k != 1.0)

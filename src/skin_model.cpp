@@ -1,5 +1,7 @@
 #include "handtrack/skin_model.hpp"
 
+#include "handtrack/colour_bins.hpp"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -61,25 +63,54 @@ void normalise_sum(cv::Mat &hist)
 
 } // namespace
 
-bool SkinModel::learn(const cv::Mat &hsv, const cv::Rect &face_box)
+// The disc around the nose as a mask of the frame: the same cv::circle for both paths.
+bool SkinModel::disc_mask(cv::Size frame, const cv::Rect &face_box)
 {
-	const cv::Rect face = face_box & cv::Rect(0, 0, hsv.cols, hsv.rows);
+	const cv::Rect face = face_box & cv::Rect(0, 0, frame.width, frame.height);
 	if (face.empty())
 		return false;
 	cv::Point centre;
 	int radius;
 	sample_disc(face, config_.sample_radius_fraction, centre, radius);
-	cv::Mat mask = cv::Mat::zeros(hsv.size(), CV_8U);
-	cv::circle(mask, centre, radius, cv::Scalar(255), cv::FILLED);
+	disc_.create(frame, CV_8U);
+	disc_.setTo(0);
+	cv::circle(disc_, centre, radius, cv::Scalar(255), cv::FILLED);
+	return true;
+}
 
-	cv::Mat hist;
-	accumulate(hsv, mask, hist);
+bool SkinModel::learn(const cv::Mat &hsv, const cv::Rect &face_box)
+{
+	if (!disc_mask(hsv.size(), face_box))
+		return false;
+	accumulate(hsv, disc_, sample_);
+	return learn_histogram(sample_);
+}
+
+bool SkinModel::learn_bins(const cv::Mat &bins, const cv::Rect &face_box)
+{
+	if (!disc_mask(bins.size(), face_box))
+		return false;
+	sample_.create(config_.hue_bins, config_.sat_bins, CV_32F);
+	sample_.setTo(0);
+	float *h = sample_.ptr<float>();
+	for (int y = 0; y < bins.rows; ++y) {
+		const std::uint16_t *b = bins.ptr<std::uint16_t>(y);
+		const uchar *m = disc_.ptr<uchar>(y);
+		for (int x = 0; x < bins.cols; ++x)
+			if (m[x] && b[x] != kGatedBin)
+				h[b[x]] += 1.0f;
+	}
+	return learn_histogram(sample_);
+}
+
+bool SkinModel::learn_histogram(cv::Mat &hist)
+{
 	if (cv::sum(hist)[0] <= 0.0)
 		return false;
 	blur_histogram(hist, config_.histogram_blur_sigma);
 	normalise_sum(hist);
 	if (!ready_ || config_.model_update_rate >= 1.0 || face_hist_.empty())
-		face_hist_ = hist;
+		face_hist_ = hist.clone();
 	else
 		face_hist_ = face_hist_ * (1.0 - config_.model_update_rate) +
 			     hist * config_.model_update_rate;
@@ -92,11 +123,26 @@ void SkinModel::observe_frame(const cv::Mat &hsv)
 {
 	if (!config_.background_ratio)
 		return;
-	cv::Mat hist;
-	accumulate(hsv, cv::Mat(), hist);
+	accumulate(hsv, cv::Mat(), sample_);
+	observe_histogram(sample_);
+}
+
+void SkinModel::observe_counts(std::span<const std::int32_t> counts)
+{
+	if (!config_.background_ratio)
+		return;
+	sample_.create(config_.hue_bins, config_.sat_bins, CV_32F);
+	float *h = sample_.ptr<float>();
+	for (size_t i = 0; i < counts.size() && i < sample_.total(); ++i)
+		h[i] = float(counts[i]); // exact: a frame has fewer than 2^24 pixels
+	observe_histogram(sample_);
+}
+
+void SkinModel::observe_histogram(cv::Mat &hist)
+{
 	blur_histogram(hist, config_.histogram_blur_sigma);
 	normalise_sum(hist);
-	frame_hist_ = hist;
+	hist.copyTo(frame_hist_);
 	have_frame_ = true;
 	if (ready_)
 		rebuild();
@@ -145,6 +191,26 @@ void SkinModel::segment(const cv::Mat &hsv, cv::Mat &prob, cv::Mat &mask) const
 			m[x] = v > thr ? 255 : 0;
 		}
 	}
+	blur_and_threshold(prob, mask);
+}
+
+void SkinModel::segment_bins(const cv::Mat &bins, cv::Mat &prob, cv::Mat &mask) const
+{
+	prob.create(bins.size(), CV_8U);
+	mask.create(bins.size(), CV_8U);
+	if (!ready_) {
+		prob.setTo(0);
+		mask.setTo(0);
+		return;
+	}
+	back_project(bins, std::span<const std::uint8_t>(lut_.ptr<uchar>(), lut_.total()), prob);
+	cv::threshold(prob, mask, config_.threshold, 255, cv::THRESH_BINARY);
+	blur_and_threshold(prob, mask);
+}
+
+void SkinModel::blur_and_threshold(cv::Mat &prob, cv::Mat &mask) const
+{
+	const int thr = config_.threshold;
 	if (config_.probability_blur > 0) {
 		// A sparse histogram makes the map speckled; smoothing it before
 		// the threshold lets a hand's pixels vote for their neighbours.

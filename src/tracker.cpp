@@ -3,6 +3,7 @@
 #include "handtrack/association.hpp"
 #include "handtrack/background_model.hpp"
 #include "handtrack/clusters.hpp"
+#include "handtrack/colour_bins.hpp"
 #include "handtrack/face_detector.hpp"
 #include "handtrack/face_zone.hpp"
 #include "handtrack/hand_detector.hpp"
@@ -21,7 +22,8 @@ namespace handtrack
 struct Tracker::Impl {
 	explicit Impl(const Config &c)
 	    : config(c), face(c.face, c.kernels == Kernels::Fast), skin(c.skin),
-	      background(c.background), clusters(c.clusters, c.tracking.ellipse_scale),
+	      background(c.background),
+	      clusters(c.clusters, c.tracking.ellipse_scale, c.kernels == Kernels::Fast),
 	      hands(c.tracking)
 	{
 		const int r = c.clusters.fill_skin_radius;
@@ -47,6 +49,9 @@ struct Tracker::Impl {
 	std::int64_t frame = 0;
 	TrackerDebug dbg;
 	cv::Mat filled, fill_kernel;
+	std::unique_ptr<ColourBinner> binner; // fast kernels
+	std::vector<std::int32_t> bin_counts;
+	cv::Mat bins;
 	cv::Mat grey, hsv, repair_mask, zone_mask, motion, init_labels;
 	std::vector<Cluster> init_found;
 	std::vector<int> candidates, moving;
@@ -331,17 +336,35 @@ struct Tracker::Impl {
 		source_frame = &input;
 		source_scale = scale;
 		lap(Stage::Resize);
-		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-		cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+		const bool fast = config.kernels == Kernels::Fast;
+		if (fast) {
+			// Grey, colour bins and their histogram in one pass.
+			if (!binner || binner->max_size().width < bgr.cols ||
+			    binner->max_size().height < bgr.rows)
+				binner = std::make_unique<ColourBinner>(
+					SkinBinning::from(config.skin), bgr.size());
+			bin_counts.resize(size_t(binner->binning().bin_count()));
+			binner->convert(bgr, grey, bins, bin_counts);
+		} else {
+			cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+			cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+		}
 		lap(Stage::Colour);
 
 		const FaceDetector::Result f = face.process(bgr, grey);
 		r.face_detected_this_frame = f.detected;
 		lap(Stage::Face);
-		if (f.detected)
-			skin.learn(hsv, *f.face);
-		skin.observe_frame(hsv);
-		skin.segment(hsv, dbg.skin_prob, dbg.skin);
+		if (fast) {
+			if (f.detected)
+				skin.learn_bins(bins, *f.face);
+			skin.observe_counts(bin_counts);
+			skin.segment_bins(bins, dbg.skin_prob, dbg.skin);
+		} else {
+			if (f.detected)
+				skin.learn(hsv, *f.face);
+			skin.observe_frame(hsv);
+			skin.segment(hsv, dbg.skin_prob, dbg.skin);
+		}
 		lap(Stage::Skin);
 		background.apply(bgr, dbg.foreground);
 		lap(Stage::Background);

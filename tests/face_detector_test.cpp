@@ -17,6 +17,16 @@ using namespace handtrack;
 namespace
 {
 
+// The search around the known face as measured in docs/results/performance.md.
+Config local_search()
+{
+	Config c = Config::defaults();
+	c.face.search_margin_widths = 1.6;
+	c.face.local_face_px = 40;
+	c.face.local_size_ratio = 1.2;
+	return c;
+}
+
 double centre_distance(const cv::Rect &a, const cv::Rect &b)
 {
 	return std::hypot(a.x + a.width / 2.0 - (b.x + b.width / 2.0),
@@ -28,7 +38,7 @@ double centre_distance(const cv::Rect &a, const cv::Rect &b)
 // the scene drew, as the whole-area search does.
 TEST(FaceDetector, SearchesAroundTheKnownFaceAndFindsWhatTheWholeAreaSearchFinds)
 {
-	const Config c = Config::defaults();
+	const Config c = local_search();
 	FaceDetector fast(c.face, true), reference(c.face, false);
 	std::string error;
 	ASSERT_TRUE(fast.load(&error)) << error;
@@ -67,7 +77,7 @@ TEST(FaceDetector, SearchesAroundTheKnownFaceAndFindsWhatTheWholeAreaSearchFinds
 // search covers the whole area again: a face that left is looked for everywhere.
 TEST(FaceDetector, SearchesTheWholeAreaAgainOnceTheFaceIsLongGone)
 {
-	Config c = Config::defaults();
+	Config c = local_search();
 	c.face.hold_frames = 100;
 	c.face.relocate_after_frames = 5;
 	FaceDetector fast(c.face, true);
@@ -95,7 +105,7 @@ TEST(FaceDetector, AgreesWithTheWholeAreaSearchOnTheRealClips)
 		handtrack::test::data_dir() / "eval/clips/ppl_sgb_example.mp4";
 	if (!std::filesystem::exists(clip))
 		GTEST_SKIP() << "no real clip at " << clip << " (set HANDTRACK_DATA)";
-	const Config c = Config::defaults();
+	const Config c = local_search();
 	FaceDetector fast(c.face, true), reference(c.face, false);
 	std::string error;
 	ASSERT_TRUE(fast.load(&error)) << error;
@@ -122,6 +132,26 @@ TEST(FaceDetector, AgreesWithTheWholeAreaSearchOnTheRealClips)
 	EXPECT_GE(both, 70);
 	EXPECT_LE(only_one, 4);
 	EXPECT_GE(fast.local_searches(), 75);
+}
+
+// The default preset leaves the local search off: the fast kernels' detector then searches
+// the whole area every time, as the reference does.
+TEST(FaceDetector, TheDefaultPresetSearchesTheWholeArea)
+{
+	const Config c = Config::defaults();
+	FaceDetector fast(c.face, true);
+	std::string error;
+	ASSERT_TRUE(fast.load(&error)) << error;
+	const SyntheticScene scene("basic", {320, 240});
+	cv::Mat bgr, grey;
+	SceneTruth truth;
+	for (int i = 0; i < 3; ++i) {
+		scene.render(i, bgr, truth);
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		EXPECT_TRUE(fast.process(bgr, grey).detected);
+	}
+	EXPECT_EQ(fast.full_searches(), 3);
+	EXPECT_EQ(fast.local_searches(), 0);
 }
 
 } // namespace

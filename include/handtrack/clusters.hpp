@@ -3,11 +3,13 @@
 // the clusters that survive the noise and size filters.
 #pragma once
 
+#include "handtrack/component_labeller.hpp"
 #include "handtrack/config.hpp"
 #include "handtrack/ellipse.hpp"
 
 #include <opencv2/core.hpp>
 
+#include <memory>
 #include <vector>
 
 namespace handtrack
@@ -24,7 +26,11 @@ struct Cluster {
 class ClusterFinder
 {
 public:
-	explicit ClusterFinder(const ClusterConfig &config, double ellipse_scale);
+	// fast: label with ComponentLabeller (runs, moments in the same pass)
+	// instead of cv::connectedComponentsWithStats and a moments pass; the
+	// clusters are the same, in the same order.
+	explicit ClusterFinder(const ClusterConfig &config, double ellipse_scale,
+			       bool fast = false);
 	// min_area: the size filter for this frame (quarter face area, or the
 	// frame fallback). Labels of dropped components are zeroed in labels.
 	void find(const cv::Mat &mask, int min_area, cv::Mat &labels, std::vector<Cluster> &out);
@@ -36,6 +42,9 @@ private:
 	double ellipse_scale_;
 	cv::Mat stats_, centroids_, cleaned_, kernel_open_, kernel_close_;
 	std::vector<int> remap_;
+	bool fast_;
+	std::unique_ptr<ComponentLabeller> labeller_;
+	std::vector<Component> components_;
 };
 
 } // namespace handtrack

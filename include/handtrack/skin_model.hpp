@@ -7,6 +7,9 @@
 
 #include <opencv2/core.hpp>
 
+#include <cstdint>
+#include <span>
+
 namespace handtrack
 {
 
@@ -29,6 +32,12 @@ public:
 	// semantics of cv::threshold, as a plain OpenCV build would have them).
 	void segment(const cv::Mat &hsv, cv::Mat &prob, cv::Mat &mask) const;
 
+	// The fast kernels' path to the same model, bit for bit: from the frame's
+	// colour bins and their counts (colour_bins.hpp) instead of its HSV image.
+	bool learn_bins(const cv::Mat &bins, const cv::Rect &face);
+	void observe_counts(std::span<const std::int32_t> counts);
+	void segment_bins(const cv::Mat &bins, cv::Mat &prob, cv::Mat &mask) const;
+
 	// The normalised histogram (CV_32F, hue_bins x sat_bins, max 255).
 	const cv::Mat &histogram() const { return hist_; }
 	// The sampling disc the last learn() used (for tests and the overlay).
@@ -37,6 +46,11 @@ public:
 
 private:
 	void accumulate(const cv::Mat &hsv, const cv::Mat &mask, cv::Mat &hist) const;
+	bool disc_mask(cv::Size frame, const cv::Rect &face);
+	bool learn_histogram(cv::Mat &hist);
+	void observe_histogram(cv::Mat &hist);
+	void blur_and_threshold(cv::Mat &prob, cv::Mat &mask) const;
+	cv::Mat disc_, sample_; // scratch: the sampling disc, a histogram being built
 
 	SkinConfig config_;
 	cv::Mat hist_;       // P(colour | skin) x 255 / max, as used for back-projection

@@ -1,0 +1,153 @@
+// handtrack_allocations: heap allocations per frame of the pipeline, after warm-up, in each
+// mode, counted by replacing the C allocator (malloc and friends; operator new and every
+// library's allocations go through it). A measurement, not a test: the pipeline does not
+// reach zero yet (OpenCV's resize, MOG2, cascade, SIFT and FLANN allocate inside).
+//   handtrack_allocations [--frames N] [--warmup N] [--size WxH] [--scene NAME] [--threads N]
+#include "handtrack/profile.hpp"
+#include "handtrack/synthetic_scene.hpp"
+#include "handtrack/tracker.hpp"
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+extern "C" {
+void *__libc_malloc(size_t);
+void *__libc_calloc(size_t, size_t);
+void *__libc_realloc(void *, size_t);
+void *__libc_memalign(size_t, size_t);
+void __libc_free(void *);
+}
+
+namespace
+{
+std::atomic<long> g_allocations{0};
+std::atomic<long> g_bytes{0};
+
+void count(size_t bytes)
+{
+	g_allocations.fetch_add(1, std::memory_order_relaxed);
+	g_bytes.fetch_add(long(bytes), std::memory_order_relaxed);
+}
+} // namespace
+
+extern "C" {
+void *malloc(size_t n)
+{
+	count(n);
+	return __libc_malloc(n);
+}
+void *calloc(size_t k, size_t n)
+{
+	count(k * n);
+	return __libc_calloc(k, n);
+}
+void *realloc(void *p, size_t n)
+{
+	count(n);
+	return __libc_realloc(p, n);
+}
+void free(void *p)
+{
+	__libc_free(p);
+}
+void *memalign(size_t a, size_t n)
+{
+	count(n);
+	return __libc_memalign(a, n);
+}
+void *aligned_alloc(size_t a, size_t n)
+{
+	count(n);
+	return __libc_memalign(a, n);
+}
+int posix_memalign(void **out, size_t a, size_t n)
+{
+	count(n);
+	*out = __libc_memalign(a, n);
+	return *out ? 0 : 12; // ENOMEM
+}
+}
+
+using namespace handtrack;
+
+int main(int argc, char **argv)
+{
+	long frames = 1000, warmup = 100;
+	std::string size_text = "640x480", scene_name = "crossing";
+	int threads = -1;
+	for (int i = 1; i + 1 < argc; i += 2) {
+		const std::string k = argv[i], v = argv[i + 1];
+		if (k == "--frames")
+			frames = std::atol(v.c_str());
+		else if (k == "--warmup")
+			warmup = std::atol(v.c_str());
+		else if (k == "--size")
+			size_text = v;
+		else if (k == "--scene")
+			scene_name = v;
+		else if (k == "--threads")
+			threads = std::atoi(v.c_str());
+		else {
+			std::fprintf(stderr, "handtrack_allocations: unknown option %s\n",
+				     k.c_str());
+			return 2;
+		}
+	}
+	cv::Size size;
+	if (!parse_size(size_text, size) || frames <= 0 || warmup < 0) {
+		std::fprintf(stderr, "handtrack_allocations: bad --size, --frames or --warmup\n");
+		return 2;
+	}
+	if (threads >= 0)
+		cv::setNumThreads(threads);
+	const SyntheticScene scene(scene_name, size);
+	std::printf("allocations per frame after %ld frames of warm-up, over %ld frames of the "
+		    "%s scene at %dx%d, %d OpenCV threads\n",
+		    warmup, frames, scene_name.c_str(), size.width, size.height,
+		    cv::getNumThreads());
+	std::printf("%-5s %-10s %14s %14s\n", "mode", "kernels", "allocations", "bytes");
+	cv::Mat bgr;
+	SceneTruth truth;
+	for (Mode mode : {Mode::T, Mode::DT, Mode::DTL}) {
+		for (Kernels kernels : {Kernels::Fast, Kernels::Reference}) {
+			Config c = Config::defaults();
+			c.mode = mode;
+			c.kernels = kernels;
+			std::string error;
+			std::unique_ptr<Tracker> t = Tracker::create(c, &error);
+			if (!t) {
+				std::fprintf(stderr, "handtrack_allocations: %s\n", error.c_str());
+				return 1;
+			}
+			long n = 0, start_count = 0, start_bytes = 0;
+			for (long f = 0; f < warmup + frames; ++f) {
+				scene.render(int(f % scene.frame_count()), bgr, truth);
+				if (f == warmup) {
+					start_count = g_allocations.load();
+					start_bytes = g_bytes.load();
+				}
+				t->process(bgr);
+				n += f >= warmup;
+			}
+			// Rendering allocates too: count it alone and take it off.
+			const long a0 = g_allocations.load(), b0 = g_bytes.load();
+			for (long f = 0; f < frames; ++f)
+				scene.render(int(f % scene.frame_count()), bgr, truth);
+			const long render_count = g_allocations.load() - a0;
+			const long render_bytes = g_bytes.load() - b0;
+			const double per_frame =
+				double(a0 - start_count - render_count) / double(n);
+			const double bytes = double(b0 - start_bytes - render_bytes) / double(n);
+			std::printf("%-5s %-10s %14.1f %14.0f\n", mode_name(mode),
+				    kernels == Kernels::Fast ? "fast" : "reference", per_frame,
+				    bytes);
+		}
+	}
+	return 0;
+}
