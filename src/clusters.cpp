@@ -22,8 +22,8 @@ cv::Mat disc_kernel(int radius)
 } // namespace
 
 ClusterFinder::ClusterFinder(const ClusterConfig &config, double ellipse_scale, bool fast)
-    : config_(config), ellipse_scale_(ellipse_scale), fast_(fast),
-      kernel_open_(disc_kernel(config.open_radius)), kernel_close_(disc_kernel(config.close_radius))
+    : config_(config), ellipse_scale_(ellipse_scale), kernel_open_(disc_kernel(config.open_radius)),
+      kernel_close_(disc_kernel(config.close_radius)), fast_(fast)
 {
 }
 

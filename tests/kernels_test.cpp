@@ -29,8 +29,9 @@ bool same_mat(const cv::Mat &a, const cv::Mat &b)
 void expect_same(const FrameResult &a, const FrameResult &b, const std::string &where)
 {
 	ASSERT_EQ(a.face.has_value(), b.face.has_value()) << where;
-	if (a.face)
+	if (a.face) {
 		EXPECT_EQ(*a.face, *b.face) << where;
+	}
 	EXPECT_EQ(a.clusters, b.clusters) << where;
 	EXPECT_EQ(a.repaired, b.repaired) << where;
 	for (int h = 0; h < 2; ++h) {
