@@ -9,6 +9,7 @@
 #include "handtrack/tracker.hpp"
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include <atomic>
 #include <cmath>
@@ -223,6 +224,44 @@ TEST_F(DaemonTest, DetectionModeTracksAndSaysSo)
 			if (h.contains("x")) {
 				EXPECT_NEAR(h["x"].get<double>(), mine.hands[index(s)].ellipse.cx,
 					    0.05 + 1e-9); // reports carry 0.1 px
+			}
+		}
+	}
+}
+
+TEST_F(DaemonTest, ProfileResizesTheSourceAndSetsTheMode)
+{
+	// phone-low (profiles/profiles.json): 320x240, DTL. The scene renders at 640x480; the
+	// daemon resizes each frame before the ring, and tracks as this process does on the
+	// same resized frames.
+	auto d = start({"--source", "synthetic:basic", "--frames", "20", "--no-drop", "--profile",
+			"phone-low", "--wait-clients", "1"});
+	auto c = connect();
+	ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+	const std::vector<json> reports = hands_of(c->rest());
+	EXPECT_EQ(d->wait(), 0) << d->log();
+	ASSERT_EQ(reports.size(), 20u);
+	EXPECT_NE(d->log().find("at 320x240"), std::string::npos) << d->log();
+	Config config = Config::defaults();
+	config.mode = Mode::DTL;
+	std::string error;
+	auto tracker = Tracker::create(config, &error);
+	ASSERT_TRUE(tracker) << error;
+	SyntheticScene scene("basic");
+	cv::Mat frame, small;
+	SceneTruth truth;
+	for (const json &r : reports) {
+		EXPECT_EQ(r["mode"], "DTL");
+		scene.render(r["frame"].get<int>(), frame, truth);
+		cv::resize(frame, small, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
+		const FrameResult mine = tracker->process(small);
+		for (Side s : kSides) {
+			const json &h = r[side_name(s)];
+			EXPECT_EQ(h["state"], state_name(mine.hands[index(s)].state)) << r.dump();
+			if (h.contains("x")) {
+				EXPECT_LT(h["x"].get<double>(), 320.0) << r.dump();
+				EXPECT_NEAR(h["x"].get<double>(), mine.hands[index(s)].ellipse.cx,
+					    0.05 + 1e-9);
 			}
 		}
 	}
@@ -557,6 +596,7 @@ TEST_F(DaemonTest, BadOptionsNameTheValue)
 		{{"--source", "file:/no/such.mp4"}, 1, "/no/such.mp4"},
 		{{"--source", "synthetic:nosuch"}, 1, "nosuch"},
 		{{"--bogus"}, 2, "--bogus"},
+		{{"--profile", "phone-huge"}, 2, "unknown profile 'phone-huge'"},
 		{{"--mode", "DT", "--set", "detection.model=/no/model.yml.gz"},
 		 1,
 		 "/no/model.yml.gz"},
