@@ -93,6 +93,28 @@ bool read_profile(const std::string &where, const nlohmann::json &j, Profile &p,
 	std::string mode_error;
 	if (!parse_mode(mode->get<std::string>(), p.mode, &mode_error))
 		return fail(error, where + ": \"mode\": " + mode_error);
+	p.sets.clear();
+	if (const auto it = j.find("set"); it != j.end()) {
+		if (!it->is_array())
+			return fail(error, where + ": \"set\" must be an array of \"KEY=VALUE\"");
+		Config probe = Config::defaults();
+		for (const nlohmann::json &kv : *it) {
+			if (!kv.is_string())
+				return fail(error,
+					    where + ": \"set\" must be an array of \"KEY=VALUE\"");
+			const std::string text = kv.get<std::string>();
+			const auto eq = text.find('=');
+			std::string why;
+			if (eq == std::string::npos ||
+			    !probe.set(text.substr(0, eq), text.substr(eq + 1), &why))
+				return fail(error, where + ": \"set\": '" + text + "': " +
+							   (why.empty() ? "not KEY=VALUE" : why));
+			p.sets.push_back(text);
+		}
+		std::string why;
+		if (!probe.validate(&why))
+			return fail(error, where + ": \"set\": " + why);
+	}
 	return true;
 }
 

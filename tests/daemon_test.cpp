@@ -3,6 +3,7 @@
 #include "daemon_harness.hpp"
 
 #include "handtrack/config.hpp"
+#include "handtrack/profile.hpp"
 #include "handtrack/protocol.hpp"
 #include "handtrack/source.hpp"
 #include "handtrack/synthetic_scene.hpp"
@@ -242,9 +243,14 @@ TEST_F(DaemonTest, ProfileResizesTheSourceAndSetsTheMode)
 	EXPECT_EQ(d->wait(), 0) << d->log();
 	ASSERT_EQ(reports.size(), 20u);
 	EXPECT_NE(d->log().find("at 320x240"), std::string::npos) << d->log();
-	Config config = Config::defaults();
-	config.mode = Mode::DTL;
+	// The profile's own parameters too (its "set", if any).
+	Profile profile;
 	std::string error;
+	ASSERT_TRUE(find_profile(default_profiles_path(), "phone-low", profile, &error)) << error;
+	Config config;
+	ASSERT_TRUE(Config::from_preset_and_overrides("default", profile.sets, config, &error))
+		<< error;
+	config.mode = Mode::DTL;
 	auto tracker = Tracker::create(config, &error);
 	ASSERT_TRUE(tracker) << error;
 	SyntheticScene scene("basic");

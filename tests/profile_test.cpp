@@ -97,6 +97,21 @@ TEST_F(ProfileFile, NamesTheProfileAndTheKeyThatIsWrong)
 	EXPECT_NE(e.find("TL"), std::string::npos) << e;
 }
 
+TEST_F(ProfileFile, NamesABadParameterInItsSetList)
+{
+	const std::string head = std::string(R"({"version": 1, "profiles": {"p": {)") + kGood;
+	std::string e = load(head + R"(, "set": ["skin.threshold=999"]}}})");
+	EXPECT_NE(e.find("profile \"p\": \"set\": "), std::string::npos) << e;
+	EXPECT_NE(e.find("skin.threshold"), std::string::npos) << e;
+	EXPECT_NE(e.find("[0, 254]"), std::string::npos) << e;
+	e = load(head + R"(, "set": ["face.nope=1"]}}})");
+	EXPECT_NE(e.find("face.nope"), std::string::npos) << e;
+	e = load(head + R"(, "set": ["skin.threshold"]}}})");
+	EXPECT_NE(e.find("not KEY=VALUE"), std::string::npos) << e;
+	e = load(head + R"(, "set": "skin.threshold=90"}}})");
+	EXPECT_NE(e.find("must be an array"), std::string::npos) << e;
+}
+
 TEST_F(ProfileFile, RejectsAFileThatIsNotAProfileList)
 {
 	EXPECT_NE(load("{").find("not valid JSON"), std::string::npos);

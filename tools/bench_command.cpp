@@ -232,8 +232,11 @@ int bench(const BenchOptions &o)
 	Mode mode;
 	if (!parse_mode(mode_text, mode, &error))
 		return fail("--mode: " + error);
+	std::vector<std::string> sets = *o.sets;
+	if (with_profile)
+		sets.insert(sets.begin(), profile.sets.begin(), profile.sets.end());
 	Config ours;
-	if (!Config::from_preset_and_overrides(o.preset, *o.sets, ours, &error))
+	if (!Config::from_preset_and_overrides(o.preset, sets, ours, &error))
 		return fail(error);
 	ours.mode = mode;
 	ours.kernels = Kernels::Fast;

@@ -105,6 +105,7 @@ int main(int argc, char **argv)
 		if (app.count("--threads") == 0)
 			o.cv_threads = p.threads;
 		o.capture_size = p.size;
+		sets.insert(sets.begin(), p.sets.begin(), p.sets.end()); // the user's --set win
 	}
 	Mode mode = Mode::T;
 	if (!parse_mode(o.mode, mode, &error)) {

@@ -23,6 +23,8 @@ struct Profile {
 	Mode mode = Mode::DTL;
 	int ring_slots = 4;
 	int threads = 2; // OpenCV worker threads
+	// Parameters set by the profile ("KEY=VALUE", as --set), before the user's own.
+	std::vector<std::string> sets;
 };
 
 // The shipped file (the source tree's, or the installed copy).
