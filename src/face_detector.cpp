@@ -54,10 +54,12 @@ std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 		const double w = last_->width * scale;
 		const double cx = (last_->x + last_->width / 2.0) * scale;
 		const double cy = (last_->y + last_->height / 2.0) * scale;
-		const double r = config_.search_margin_widths * w;
-		const cv::Rect around(cvFloor(cx - r), cvFloor(cy - r), cvCeil(2 * r),
-				      cvCeil(2 * r));
-		roi &= around;
+		// 0: the whole area, with the sizes below only.
+		if (config_.search_margin_widths > 0) {
+			const double r = config_.search_margin_widths * w;
+			roi &= cv::Rect(cvFloor(cx - r), cvFloor(cy - r), cvCeil(2 * r),
+					cvCeil(2 * r));
+		}
 		// The large windows around a face are the costly ones, so the sizes
 		// are kept near the known face's while the cascade keeps finding it;
 		// after a miss, every size the jump rule allows (with a pyramid step
@@ -80,6 +82,7 @@ std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 	// so their number, not the region's area, is what the search costs.
 	double k = 1.0;
 	const cv::Mat *search = img;
+	// A region cut by the frame's edge may be too small for the smallest face.
 	const bool room = roi.width >= min_size.width && roi.height >= min_size.height;
 	if (room && local && config_.local_face_px > 0 &&
 	    last_->width * scale > config_.local_face_px) {

@@ -27,30 +27,34 @@ Config local_search()
 	return c;
 }
 
+// Frame i of the basic scene at 320x240 (the default preset's processing size), and its grey.
+void basic_frame(int i, cv::Mat &bgr, cv::Mat &grey, SceneTruth &truth)
+{
+	static const SyntheticScene scene("basic", {320, 240});
+	scene.render(i, bgr, truth);
+	cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+}
+
 double centre_distance(const cv::Rect &a, const cv::Rect &b)
 {
 	return std::hypot(a.x + a.width / 2.0 - (b.x + b.width / 2.0),
 			  a.y + a.height / 2.0 - (b.y + b.height / 2.0));
 }
 
-// The basic scene at 320x240, the default preset's processing size: its face never jumps,
-// so after the first (whole-area) search every search is local, and each finds the face
-// the scene drew, as the whole-area search does.
-TEST(FaceDetector, SearchesAroundTheKnownFaceAndFindsWhatTheWholeAreaSearchFinds)
+// The basic scene: its face never jumps, so after the first (whole-area) search every
+// search is local, and each finds the face the scene drew, as the whole-area search does.
+void expect_local_search_finds_the_face(const Config &c)
 {
-	const Config c = local_search();
 	FaceDetector fast(c.face, true), reference(c.face, false);
 	std::string error;
 	ASSERT_TRUE(fast.load(&error)) << error;
 	ASSERT_TRUE(reference.load(&error)) << error;
-	const SyntheticScene scene("basic", {320, 240});
 	cv::Mat bgr, grey;
 	SceneTruth truth;
 	const int frames = 40;
 	int found = 0;
 	for (int i = 0; i < frames; ++i) {
-		scene.render(i, bgr, truth);
-		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		basic_frame(i, bgr, grey, truth);
 		const FaceDetector::Result a = fast.process(bgr, grey);
 		const FaceDetector::Result b = reference.process(bgr, grey);
 		ASSERT_EQ(a.detected, b.detected) << "frame " << i;
@@ -73,6 +77,41 @@ TEST(FaceDetector, SearchesAroundTheKnownFaceAndFindsWhatTheWholeAreaSearchFinds
 	EXPECT_EQ(reference.local_searches(), 0);
 }
 
+TEST(FaceDetector, SearchesAroundTheKnownFaceAndFindsWhatTheWholeAreaSearchFinds)
+{
+	expect_local_search_finds_the_face(local_search());
+}
+
+// search_margin_widths = 0: the whole area, but only sizes near the known face's (a margin
+// of 0 once made the region empty and crashed the cascade's resize).
+TEST(FaceDetector, WithoutAMarginSearchesTheWholeAreaForSizesNearTheFace)
+{
+	Config c = local_search();
+	c.face.search_margin_widths = 0.0;
+	expect_local_search_finds_the_face(c);
+}
+
+// local_interval = 3: around a known face the cascade runs on every third frame; in
+// between the face is held (not detected, so the skin model does not learn).
+TEST(FaceDetector, AroundAKnownFaceRunsEveryLocalIntervalFrames)
+{
+	Config c = local_search();
+	c.face.local_interval = 3;
+	FaceDetector fast(c.face, true);
+	std::string error;
+	ASSERT_TRUE(fast.load(&error)) << error;
+	cv::Mat bgr, grey;
+	SceneTruth truth;
+	for (int i = 0; i < 9; ++i) {
+		basic_frame(i, bgr, grey, truth);
+		const FaceDetector::Result r = fast.process(bgr, grey);
+		EXPECT_EQ(r.detected, i % 3 == 0) << "frame " << i;
+		EXPECT_TRUE(r.face.has_value()) << "frame " << i;
+	}
+	EXPECT_EQ(fast.full_searches(), 1);  // frame 0
+	EXPECT_EQ(fast.local_searches(), 2); // frames 3 and 6
+}
+
 // Once the known face is older than relocate_after_frames, the jump rule is off and the
 // search covers the whole area again: a face that left is looked for everywhere.
 TEST(FaceDetector, SearchesTheWholeAreaAgainOnceTheFaceIsLongGone)
@@ -83,11 +122,9 @@ TEST(FaceDetector, SearchesTheWholeAreaAgainOnceTheFaceIsLongGone)
 	FaceDetector fast(c.face, true);
 	std::string error;
 	ASSERT_TRUE(fast.load(&error)) << error;
-	const SyntheticScene scene("basic", {320, 240});
 	cv::Mat bgr, grey;
 	SceneTruth truth;
-	scene.render(0, bgr, truth);
-	cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+	basic_frame(0, bgr, grey, truth);
 	ASSERT_TRUE(fast.process(bgr, grey).detected);
 	const cv::Mat blank(grey.size(), CV_8U, cv::Scalar(128));
 	for (int i = 0; i < 8; ++i)
@@ -142,12 +179,10 @@ TEST(FaceDetector, TheDefaultPresetSearchesTheWholeArea)
 	FaceDetector fast(c.face, true);
 	std::string error;
 	ASSERT_TRUE(fast.load(&error)) << error;
-	const SyntheticScene scene("basic", {320, 240});
 	cv::Mat bgr, grey;
 	SceneTruth truth;
 	for (int i = 0; i < 3; ++i) {
-		scene.render(i, bgr, truth);
-		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		basic_frame(i, bgr, grey, truth);
 		EXPECT_TRUE(fast.process(bgr, grey).detected);
 	}
 	EXPECT_EQ(fast.full_searches(), 3);
