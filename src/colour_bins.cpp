@@ -194,6 +194,40 @@ void back_project_row(const std::uint16_t *bins, std::span<const std::uint8_t> l
 		prob[x] = bins[x] < lut.size() ? lut[bins[x]] : 0;
 }
 
+// One row of grey and bins, in the SIMD kernels' signature.
+using ColourRow = void (*)(const std::uint8_t *bgr, std::uint8_t *grey, std::uint16_t *bins,
+			   int cols, const std::int32_t *sdiv, const std::int32_t *hdiv,
+			   int hue_bins, int sat_bins, int min_value, int min_saturation);
+
+void scalar_row(const std::uint8_t *bgr, std::uint8_t *grey, std::uint16_t *bins, int cols,
+		const std::int32_t *, const std::int32_t *, int hue_bins, int sat_bins,
+		int min_value, int min_saturation)
+{
+	reference_row(bgr, grey, bins, cols,
+		      SkinBinning{hue_bins, sat_bins, min_value, min_saturation});
+}
+
+// isa was checked available (check_isa).
+ColourRow colour_row_for(Isa isa)
+{
+	switch (isa) {
+#if defined(HANDTRACK_COLOUR_SSE2)
+	case Isa::Sse2:
+		return simd::colour_row_sse2;
+#endif
+#if defined(HANDTRACK_COLOUR_AVX2)
+	case Isa::Avx2:
+		return simd::colour_row_avx2;
+#endif
+#if defined(HANDTRACK_COLOUR_NEON)
+	case Isa::Neon:
+		return simd::colour_row_neon;
+#endif
+	default:
+		return scalar_row;
+	}
+}
+
 } // namespace
 
 SkinBinning SkinBinning::from(const SkinConfig &config)
@@ -232,7 +266,8 @@ bool ColourBinner::convert(const cv::Mat &bgr, cv::Mat &grey, cv::Mat &bins,
 	bins.create(bgr.size(), CV_16UC1);
 	const int n = binning_.bin_count(), stride = n + 1, cols = bgr.cols;
 	const SkinBinning &b = binning_;
-	[[maybe_unused]] const HsvTables &t = hsv_tables();
+	const HsvTables &t = hsv_tables();
+	const ColourRow row = colour_row_for(isa);
 	std::fill(histograms_.begin(), histograms_.end(), 0);
 	for (int y = 0; y < bgr.rows; ++y) {
 		const std::uint8_t *src = bgr.ptr<std::uint8_t>(y);
@@ -246,34 +281,8 @@ bool ColourBinner::convert(const cv::Mat &bgr, cv::Mat &grey, cv::Mat &bins,
 			out = narrow_bins_.data();
 		}
 		const int run = narrow ? kKernelMinCols : cols;
-		switch (isa) {
-		case Isa::Scalar:
-			reference_row(src, g, out, run, b);
-			break;
-#if defined(HANDTRACK_COLOUR_SSE2)
-		case Isa::Sse2:
-			simd::colour_row_sse2(src, g, out, run, t.sdiv.data(), t.hdiv.data(),
-					      b.hue_bins, b.sat_bins, b.min_value,
-					      b.min_saturation);
-			break;
-#endif
-#if defined(HANDTRACK_COLOUR_AVX2)
-		case Isa::Avx2:
-			simd::colour_row_avx2(src, g, out, run, t.sdiv.data(), t.hdiv.data(),
-					      b.hue_bins, b.sat_bins, b.min_value,
-					      b.min_saturation);
-			break;
-#endif
-#if defined(HANDTRACK_COLOUR_NEON)
-		case Isa::Neon:
-			simd::colour_row_neon(src, g, out, run, t.sdiv.data(), t.hdiv.data(),
-					      b.hue_bins, b.sat_bins, b.min_value,
-					      b.min_saturation);
-			break;
-#endif
-		default:
-			break;
-		}
+		row(src, g, out, run, t.sdiv.data(), t.hdiv.data(), b.hue_bins, b.sat_bins,
+		    b.min_value, b.min_saturation);
 		if (narrow) {
 			std::memcpy(grey.ptr<std::uint8_t>(y), g, cols);
 			std::memcpy(bins.ptr<std::uint16_t>(y), out, sizeof(std::uint16_t) * cols);
