@@ -96,5 +96,8 @@ find_package(benchmark QUIET)
 if(benchmark_FOUND)
 	add_executable(handtrack_bench bench/lbp_bench.cpp bench/learning_bench.cpp bench/ccl_bench.cpp)
 	target_link_libraries(handtrack_bench PRIVATE handtrack benchmark::benchmark)
+	# bench/ccl_bench.cpp takes its real masks from tests/test_data.hpp.
+	target_include_directories(handtrack_bench PRIVATE tests)
+	target_compile_definitions(handtrack_bench PRIVATE HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 	target_sources(handtrack_bench PRIVATE bench/colour_bench.cpp)
 endif()

@@ -9,6 +9,8 @@
 // taskset -c 0,1 build/bin/handtrack_bench --benchmark_filter=ccl
 #include "handtrack/component_labeller.hpp"
 
+#include "test_data.hpp"
+
 #include <benchmark/benchmark.h>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -30,43 +32,15 @@ using handtrack::Isa;
 // The tracker's noise filter (ClusterConfig::noise_min_area).
 constexpr int kMinArea = 10;
 
-std::filesystem::path data_dir()
-{
-	const char *env = std::getenv("HANDTRACK_DATA");
-	return env ? env : "../shared/data";
-}
-
-// Skin by hue, saturation and brightness: a plain stand-in for the skin model
-// that gives masks with the tracker's kind of blobs and speckle.
-cv::Mat skin_mask(const cv::Mat &bgr)
-{
-	cv::Mat hsv, mask;
-	cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
-	cv::inRange(hsv, cv::Scalar(0, 40, 60), cv::Scalar(25, 200, 255), mask);
-	return mask;
-}
-
 std::vector<cv::Mat> load_masks(cv::Size size)
 {
 	std::vector<cv::Mat> masks;
-	const std::filesystem::path clips = data_dir() / "eval/clips";
-	if (!std::filesystem::is_directory(clips))
-		return masks;
-	std::vector<std::filesystem::path> files;
-	for (const auto &e : std::filesystem::directory_iterator(clips))
-		if (e.path().extension() == ".mp4")
-			files.push_back(e.path());
-	std::sort(files.begin(), files.end());
-	for (const auto &f : files) {
-		cv::VideoCapture in(f.string());
-		cv::Mat frame, resized;
-		for (int i = 0; i <= 35 && in.read(frame); ++i) {
-			if (i != 5 && i != 20 && i != 35)
-				continue;
+	cv::Mat resized;
+	handtrack::test::for_eval_frames(
+		{5, 20, 35}, [&](const std::string &, int, const cv::Mat &frame) {
 			cv::resize(frame, resized, size, 0, 0, cv::INTER_AREA);
-			masks.push_back(skin_mask(resized));
-		}
-	}
+			masks.push_back(handtrack::test::skin_mask_by_hue(resized));
+		});
 	return masks;
 }
 
@@ -116,7 +90,8 @@ void run(benchmark::State &state, Method method, Isa isa, cv::Size size)
 {
 	const std::vector<cv::Mat> &set = masks(size);
 	if (set.empty()) {
-		state.SkipWithError(("no eval clips under " + data_dir().string()).c_str());
+		state.SkipWithError(
+			("no eval clips under " + handtrack::test::data_dir().string()).c_str());
 		return;
 	}
 	const int threads = cv::getNumThreads();

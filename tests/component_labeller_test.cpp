@@ -6,7 +6,7 @@
 // stay put across calls.
 #include "handtrack/component_labeller.hpp"
 
-#include "daemon_harness.hpp"
+#include "test_data.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/core/utility.hpp>
@@ -484,36 +484,20 @@ const std::vector<Case> &real_masks()
 {
 	static const std::vector<Case> masks = [] {
 		std::vector<Case> out;
-		const std::filesystem::path clips = handtrack::test::data_dir() / "eval/clips";
-		if (!std::filesystem::is_directory(clips))
-			return out;
-		std::vector<std::filesystem::path> files;
-		for (const auto &e : std::filesystem::directory_iterator(clips))
-			if (e.path().extension() == ".mp4")
-				files.push_back(e.path());
-		std::sort(files.begin(), files.end());
-		for (const auto &f : files) {
-			cv::VideoCapture in(f.string());
-			cv::Mat frame;
-			for (int i = 0; i <= 24 && in.read(frame); ++i) {
-				if (i % 12 != 0)
-					continue;
-				for (int width : {320, 333, 640}) {
-					const int height =
-						(frame.rows * width + frame.cols / 2) / frame.cols;
-					cv::Mat resized, hsv, mask;
-					cv::resize(frame, resized, cv::Size(width, height), 0, 0,
-						   cv::INTER_AREA);
-					cv::cvtColor(resized, hsv, cv::COLOR_BGR2HSV);
-					cv::inRange(hsv, cv::Scalar(0, 40, 60),
-						    cv::Scalar(25, 200, 255), mask);
-					out.push_back({f.stem().string() + " frame " +
-							       std::to_string(i) + " at " +
-							       size_name(mask.size()),
-						       mask});
-				}
+		handtrack::test::for_eval_frames({0, 12, 24}, [&](const std::string &clip, int i,
+								  const cv::Mat &frame) {
+			for (int width : {320, 333, 640}) {
+				const int height =
+					(frame.rows * width + frame.cols / 2) / frame.cols;
+				cv::Mat resized;
+				cv::resize(frame, resized, cv::Size(width, height), 0, 0,
+					   cv::INTER_AREA);
+				const cv::Mat mask = handtrack::test::skin_mask_by_hue(resized);
+				out.push_back({clip + " frame " + std::to_string(i) + " at " +
+						       size_name(mask.size()),
+					       mask});
 			}
-		}
+		});
 		return out;
 	}();
 	return masks;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "../platform/unix_socket.hpp"
+#include "test_data.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -33,14 +34,6 @@ using namespace std::chrono_literals;
 using json = nlohmann::json;
 
 // A fresh directory under /tmp (short enough for a socket path), removed at the end.
-// The shared data folder: $HANDTRACK_DATA, else ../shared/data beside the source tree.
-inline std::filesystem::path data_dir()
-{
-	if (const char *env = std::getenv("HANDTRACK_DATA"))
-		return env;
-	return std::filesystem::path(HANDTRACK_SOURCE_DIR) / "../shared/data";
-}
-
 class TempDir
 {
 public:
