@@ -19,8 +19,17 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+# Cameras: libcamera, and libjpeg-turbo for MJPEG from V4L2 devices.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 
 add_compile_options(-Wall -Wextra)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+	# GCC 12 warns of overlapping memcpy in std::string assignments of short literals once
+	# they are inlined (GCC bugs 105329 and 105651, fixed in 13): a false positive.
+	add_compile_options(-Wno-restrict)
+endif()
 if(HANDTRACK_WERROR)
 	add_compile_options(-Werror)
 endif()
@@ -29,7 +38,7 @@ file(GLOB HANDTRACK_SOURCES CONFIGURE_DEPENDS src/*.cpp platform/*.cpp)
 add_library(handtrack STATIC ${HANDTRACK_SOURCES})
 target_include_directories(handtrack PUBLIC include PRIVATE src platform)
 target_link_libraries(handtrack PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json
-	Threads::Threads)
+	Threads::Threads PRIVATE PkgConfig::LIBCAMERA PkgConfig::TURBOJPEG)
 target_compile_definitions(handtrack PUBLIC HANDTRACK_VERSION="${PROJECT_VERSION}"
 	HANDTRACK_DEFAULT_MODEL="${CMAKE_SOURCE_DIR}/models/hand_detector.yml.gz"
 	HANDTRACK_DEFAULT_PROFILES="${CMAKE_SOURCE_DIR}/profiles/profiles.json")
@@ -71,6 +80,13 @@ target_link_libraries(handtrack-tool PRIVATE handtrack CLI11::CLI11)
 add_executable(handtrackd tools/handtrackd.cpp)
 target_include_directories(handtrackd PRIVATE platform)
 target_link_libraries(handtrackd PRIVATE handtrack CLI11::CLI11)
+
+# The V4L2 test producer (scripts/vm-test): writes a clip's frames into a v4l2loopback device,
+# in lockstep with handtrackd's reports. A test tool, not part of the daemon.
+add_executable(handtrack_v4l2_feed tools/v4l2_feed.cpp)
+target_include_directories(handtrack_v4l2_feed PRIVATE platform)
+target_link_libraries(handtrack_v4l2_feed PRIVATE handtrack CLI11::CLI11 opencv_videoio
+	opencv_imgproc)
 
 if(HANDTRACK_TESTS)
 	enable_testing()

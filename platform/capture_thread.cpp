@@ -22,8 +22,11 @@ CaptureThread::CaptureThread(std::unique_ptr<FrameSource> source, FrameRing &rin
     : source_(std::move(source)), ring_(ring), options_(options), reopen_(std::move(reopen)),
       size_(source_->size())
 {
-	if (!source_->can_wait())
+	if (!source_->can_wait()) {
+		// A camera paces itself and cannot be held up.
 		options_.wait_for_tracker = false;
+		options_.paced = false;
+	}
 }
 
 CaptureThread::~CaptureThread()
@@ -46,6 +49,11 @@ void CaptureThread::request_stop()
 		stop_ = true;
 	}
 	stop_flag_.store(true, std::memory_order_relaxed);
+	{
+		std::lock_guard<std::mutex> lock(mutex_);
+		if (source_)
+			source_->interrupt(); // a camera's read may be waiting for the device
+	}
 	wake_.notify_all();
 	if (!thread_.joinable())
 		finished_.store(true,
@@ -61,6 +69,75 @@ void CaptureThread::join()
 std::string CaptureThread::error() const
 {
 	return finished() ? error_ : std::string();
+}
+
+CaptureThread::SourceState CaptureThread::source_state() const
+{
+	std::lock_guard<std::mutex> lock(mutex_);
+	return state_;
+}
+
+SourceCounters CaptureThread::source_counters() const
+{
+	std::lock_guard<std::mutex> lock(mutex_);
+	SourceCounters c = source_ ? source_->counters() : SourceCounters{};
+	c.camera_dropped += closed_counts_.camera_dropped;
+	c.corrupt += closed_counts_.corrupt;
+	c.host_timestamps += closed_counts_.host_timestamps;
+	return c;
+}
+
+void CaptureThread::set_live(bool live, const std::string &reason)
+{
+	{
+		std::lock_guard<std::mutex> lock(mutex_);
+		if (!live)
+			state_.reason = reason;
+		if (state_.live == live)
+			return;
+		state_.live = live;
+		live_.store(live, std::memory_order_relaxed);
+		if (!live)
+			++state_.losses;
+	}
+	changes_.fetch_add(1, std::memory_order_acq_rel);
+}
+
+void CaptureThread::swap_source(std::unique_ptr<FrameSource> source)
+{
+	std::lock_guard<std::mutex> lock(mutex_);
+	if (source_) {
+		const SourceCounters c = source_->counters();
+		closed_counts_.camera_dropped += c.camera_dropped;
+		closed_counts_.corrupt += c.corrupt;
+		closed_counts_.host_timestamps += c.host_timestamps;
+	}
+	source_ = std::move(source);
+	if (stop_ && source_)
+		source_->interrupt();
+}
+
+bool CaptureThread::recover()
+{
+	set_live(false, source_->lost_reason());
+	swap_source(nullptr); // releases the device while it is away
+	auto backoff = std::chrono::milliseconds(100);
+	for (;;) {
+		if (!sleep_until(Clock::now() + backoff))
+			return false;
+		std::string why;
+		std::unique_ptr<FrameSource> source = reopen_(&why);
+		if (source) {
+			swap_source(std::move(source));
+			return true; // live again once it delivers a frame
+		}
+		{
+			std::lock_guard<std::mutex> lock(mutex_);
+			state_.reason = why;
+		}
+		backoff = std::min<std::chrono::milliseconds>(backoff * 2,
+							      std::chrono::milliseconds(2000));
+	}
 }
 
 bool CaptureThread::sleep_until(Clock::time_point t)
@@ -91,16 +168,25 @@ void CaptureThread::loop()
 		}
 		FrameRing::Slot *slot = ring_.begin_write();
 		if (!source_->read(slot->image, info)) {
+			if (source_->lost() && reopen_ &&
+			    !stop_flag_.load(std::memory_order_relaxed)) {
+				if (!recover())
+					break;
+				continue;
+			}
 			if (!options_.loop || !reopen_)
 				break;
 			std::string why;
-			source_ = reopen_(&why);
-			if (!source_) {
+			std::unique_ptr<FrameSource> next = reopen_(&why);
+			if (!next) {
 				error_ = "cannot reopen the source to loop: " + why;
 				break;
 			}
+			swap_source(std::move(next));
 			continue;
 		}
+		if (!live_.load(std::memory_order_relaxed))
+			set_live(true, {});
 		if (slot->image.size() != size_ || slot->image.type() != CV_8UC3) {
 			// The source gave another buffer; give the slot back its own shape so
 			// the next read fills it again, and skip this frame.

@@ -4,6 +4,8 @@
 // Inputs: a FrameSource. Outputs: frames in the FrameRing, the thread's one producer. State: the
 // source, the pacing schedule, counters. Cost: one source read per frame; never waits for the
 // tracker (latest-frame policy), except with wait_for_tracker on a source that can wait.
+// A live source that is lost (lost() after a failed read) is reopened with backoff, 0.1 s
+// doubling to 2 s, until it delivers again or the thread is stopped; the source state says so.
 #pragma once
 
 #include "handtrack/source.hpp"
@@ -62,10 +64,26 @@ public:
 	// Why the stream ended early (a reopen that failed), or empty. Valid once finished().
 	std::string error() const;
 
+	// The live source's state, for SOURCE reports and STATUS. changes() grows by one on each
+	// change between live and lost, so a reader polling it sees every change.
+	struct SourceState {
+		bool live = true;
+		std::string reason;      // why it was lost, the last failed reopen's error
+		std::int64_t losses = 0; // times the source was lost
+	};
+	SourceState source_state() const;
+	std::int64_t source_changes() const { return changes_.load(std::memory_order_acquire); }
+	// The counters of every source opened so far (reopens included), added up.
+	SourceCounters source_counters() const;
+
 private:
 	void loop();
 	// Sleeps until t or a stop request; false if stopped.
 	bool sleep_until(std::chrono::steady_clock::time_point t);
+	// Reopens a lost source with backoff; false when stopped first.
+	bool recover();
+	void set_live(bool live, const std::string &reason);
+	void swap_source(std::unique_ptr<FrameSource> source);
 
 	std::unique_ptr<FrameSource> source_;
 	FrameRing &ring_;
@@ -74,7 +92,7 @@ private:
 	cv::Size size_;
 
 	std::thread thread_;
-	std::mutex mutex_;
+	mutable std::mutex mutex_;
 	std::condition_variable wake_;
 	bool stop_ = false; // guarded by mutex_
 	std::atomic<bool> stop_flag_{false};
@@ -82,6 +100,11 @@ private:
 	std::atomic<std::int64_t> captured_{0};
 	std::atomic<std::int64_t> bad_frames_{0};
 	std::string error_; // written by the thread before finished_ is set
+
+	SourceState state_;            // guarded by mutex_
+	SourceCounters closed_counts_; // of sources replaced by reopens; guarded by mutex_
+	std::atomic<std::int64_t> changes_{0};
+	std::atomic<bool> live_{true}; // state_.live, read without the lock on every frame
 };
 
 } // namespace handtrack

@@ -39,9 +39,9 @@ class TrackerThread
 {
 public:
 	TrackerThread(Tracker &tracker, FrameRing &ring, const CaptureThread &capture,
-		      Publisher &publisher, std::string mode)
+		      Publisher &publisher, std::string mode, std::string source)
 	    : tracker_(tracker), ring_(ring), capture_(capture), publisher_(publisher),
-	      mode_(std::move(mode))
+	      mode_(std::move(mode)), source_(std::move(source))
 	{
 	}
 	~TrackerThread() { join(); }
@@ -74,6 +74,7 @@ private:
 		ReportContext context;
 		context.mode = mode_;
 		for (;;) {
+			announce_source_changes();
 			const FrameRing::Slot *slot = ring_.begin_read();
 			if (slot == nullptr) {
 				// Checked before the wait: a frame published just before capture
@@ -104,6 +105,26 @@ private:
 		publisher_.finish();
 	}
 
+	// Watchers learn that the camera was lost, and that it is back, from this thread, so the
+	// SOURCE line comes in order with the reports around it.
+	void announce_source_changes()
+	{
+		const std::int64_t changes = capture_.source_changes();
+		if (changes == source_changes_seen_)
+			return;
+		source_changes_seen_ = changes;
+		const CaptureThread::SourceState state = capture_.source_state();
+		SourceEvent e;
+		e.live = state.live;
+		e.source = source_;
+		e.message = state.reason;
+		e.losses = state.losses;
+		publisher_.post(source_message(e));
+		std::fprintf(stderr, "handtrackd: source %s%s%s\n",
+			     state.live ? "live again" : "lost", state.live ? "" : ": ",
+			     state.live ? "" : state.reason.c_str());
+	}
+
 	// Frames per second over the last window of reports.
 	void update_fps(std::int64_t t)
 	{
@@ -123,6 +144,8 @@ private:
 	const CaptureThread &capture_;
 	Publisher &publisher_;
 	std::string mode_;
+	std::string source_;
+	std::int64_t source_changes_seen_ = 0;
 	std::thread thread_;
 	std::atomic<std::int64_t> frames_{0};
 	std::atomic<double> fps_{0.0};
@@ -165,8 +188,11 @@ int run_daemon(const DaemonOptions &options)
 		cv::setNumThreads(options.cv_threads);
 	std::string error;
 	const cv::Size capture_size = options.capture_size;
-	const auto open = [capture_size](const std::string &uri, std::string *why) {
-		return resized_source(open_source(uri, why), capture_size);
+	SourceHints hints;
+	hints.size = capture_size; // a camera is asked for the profile's size first
+	hints.buffers = options.camera_buffers;
+	const auto open = [capture_size, hints](const std::string &uri, std::string *why) {
+		return resized_source(open_source(uri, why, hints), capture_size);
 	};
 	std::unique_ptr<FrameSource> source = open(options.source, &error);
 	if (!source) {
@@ -209,7 +235,7 @@ int run_daemon(const DaemonOptions &options)
 	const std::string uri = options.source;
 	CaptureThread capture(std::move(source), ring, capture_options,
 			      [uri, open](std::string *why) { return open(uri, why); });
-	TrackerThread tracking(*tracker, ring, capture, *publisher, options.mode);
+	TrackerThread tracking(*tracker, ring, capture, *publisher, options.mode, described);
 
 	std::fprintf(stderr,
 		     "handtrackd %s: listening on %s; source %s (%dx%d, %.2f fps%s%s%s), mode %s, "
@@ -233,6 +259,13 @@ int run_daemon(const DaemonOptions &options)
 		s.frames = tracking.frames();
 		s.drops = ring.dropped();
 		s.uptime_s = std::chrono::duration<double>(Clock::now() - started).count();
+		const CaptureThread::SourceState state = capture.source_state();
+		s.source_live = state.live;
+		s.source_losses = state.losses;
+		const SourceCounters counts = capture.source_counters();
+		s.camera_dropped = counts.camera_dropped;
+		s.corrupt_frames = counts.corrupt;
+		s.host_timestamps = counts.host_timestamps;
 		return s;
 	};
 	bool signalled = false;
@@ -254,12 +287,16 @@ int run_daemon(const DaemonOptions &options)
 	const std::string capture_error = capture.error();
 	std::fprintf(stderr,
 		     "handtrackd: %lld frames captured, %lld tracked (%.1f fps from the first "
-		     "report to the last), %lld dropped, %lld bad, %lld slow clients dropped\n",
+		     "report to the last), %lld dropped, %lld bad, %lld slow clients dropped, "
+		     "%lld lost by the camera, %lld corrupt, source lost %lld time(s)\n",
 		     static_cast<long long>(capture.captured()),
 		     static_cast<long long>(tracking.frames()), tracking.fps_overall(),
 		     static_cast<long long>(ring.dropped()),
 		     static_cast<long long>(capture.bad_frames()),
-		     static_cast<long long>(publisher->slow_clients_dropped()));
+		     static_cast<long long>(publisher->slow_clients_dropped()),
+		     static_cast<long long>(capture.source_counters().camera_dropped),
+		     static_cast<long long>(capture.source_counters().corrupt),
+		     static_cast<long long>(capture.source_state().losses));
 	publisher.reset(); // closes the clients and removes the socket file
 	if (!capture_error.empty()) {
 		std::fprintf(stderr, "handtrackd: %s\n", capture_error.c_str());

@@ -90,6 +90,14 @@ bool read_profile(const std::string &where, const nlohmann::json &j, Profile &p,
 	p.memory_mb = int(mem->get<long>());
 	p.ring_slots = int(ring->get<long>());
 	p.threads = int(threads->get<long>());
+	p.camera_buffers = 4;
+	if (const auto it = j.find("camera_buffers"); it != j.end()) {
+		if (!it->is_number_unsigned())
+			return fail(error, where + ": \"camera_buffers\" must be an integer");
+		if (!in_range("camera_buffers", it->get<long>(), 2, 32))
+			return false;
+		p.camera_buffers = int(it->get<long>());
+	}
 	std::string mode_error;
 	if (!parse_mode(mode->get<std::string>(), p.mode, &mode_error))
 		return fail(error, where + ": \"mode\": " + mode_error);

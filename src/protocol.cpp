@@ -196,6 +196,23 @@ std::string status_message(const StatusInfo &s)
 	j["clients"] = s.clients;
 	j["slow_clients_dropped"] = s.slow_clients_dropped;
 	j["uptime_s"] = round_to(s.uptime_s, 1000.0);
+	j["source_state"] = s.source_live ? "live" : "lost";
+	j["source_losses"] = s.source_losses;
+	j["camera_dropped"] = s.camera_dropped;
+	j["corrupt_frames"] = s.corrupt_frames;
+	j["host_timestamps"] = s.host_timestamps;
+	return line(j);
+}
+
+std::string source_message(const SourceEvent &e)
+{
+	Json j;
+	j["class"] = "SOURCE";
+	j["state"] = e.live ? "live" : "lost";
+	j["source"] = e.source;
+	j["losses"] = e.losses;
+	if (!e.live)
+		j["message"] = e.message;
 	return line(j);
 }
 

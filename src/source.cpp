@@ -1,5 +1,8 @@
 #include "handtrack/source.hpp"
 
+#include "libcamera_source.hpp"
+#include "v4l2_source.hpp"
+
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -117,6 +120,10 @@ public:
 		return true;
 	}
 	bool can_wait() const override { return inner_->can_wait(); }
+	bool lost() const override { return inner_->lost(); }
+	std::string lost_reason() const override { return inner_->lost_reason(); }
+	void interrupt() override { inner_->interrupt(); }
+	SourceCounters counters() const override { return inner_->counters(); }
 	std::string describe() const override
 	{
 		return inner_->describe() + " at " + std::to_string(size_.width) + "x" +
@@ -141,7 +148,8 @@ std::unique_ptr<FrameSource> resized_source(std::unique_ptr<FrameSource> source,
 	return std::make_unique<ResizedSource>(std::move(source), size);
 }
 
-std::unique_ptr<FrameSource> open_source(std::string_view uri, std::string *error)
+std::unique_ptr<FrameSource> open_source(std::string_view uri, std::string *error,
+					 const SourceHints &hints)
 {
 	const auto colon = uri.find(':');
 	const std::string_view scheme = uri.substr(0, colon);
@@ -158,10 +166,21 @@ std::unique_ptr<FrameSource> open_source(std::string_view uri, std::string *erro
 			return nullptr;
 		return std::make_unique<SyntheticSource>(scene);
 	}
+	if (scheme == "v4l2")
+		return open_v4l2_source(rest, hints, error);
+	if (scheme == "libcamera")
+		return open_libcamera_source(rest, hints, error);
 	if (error)
 		*error = "unknown source '" + std::string(uri) +
-			 "' (expected file:PATH or synthetic[:SCENE])";
+			 "' (expected file:PATH, synthetic[:SCENE], v4l2:/dev/videoN or "
+			 "libcamera:ID)";
 	return nullptr;
+}
+
+std::string first_camera_uri()
+{
+	std::string uri = first_v4l2_uri();
+	return uri.empty() ? first_libcamera_uri() : uri;
 }
 
 } // namespace handtrack

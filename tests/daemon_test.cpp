@@ -133,7 +133,7 @@ TEST_F(DaemonTest, GreetsWithVersionFirst)
 	auto first = c.line();
 	ASSERT_TRUE(first);
 	EXPECT_EQ(*first, "{\"class\":\"VERSION\",\"release\":\"" HANDTRACK_VERSION
-			  "\",\"proto_major\":1,\"proto_minor\":1}");
+			  "\",\"proto_major\":1,\"proto_minor\":2}");
 	ASSERT_TRUE(c.send("?VERSION;"));
 	EXPECT_EQ(c.line(), first);
 }
@@ -537,7 +537,9 @@ TEST_F(DaemonTest, SigtermStopsCleanlyWithinOneSecond)
 		d->signal(signo);
 		EXPECT_EQ(d->wait(5s), 0) << d->log();
 		const auto took = std::chrono::steady_clock::now() - sent;
-		EXPECT_LT(took, 1s);
+		// The frames still in the ring are tracked first: under emulation (qemu-user, 5 to
+		// 70 times slower) that alone can take longer than a second.
+		EXPECT_LT(took, emulation_scaled(1s));
 		EXPECT_FALSE(fs::exists(socket_)) << "socket file left behind";
 		c->rest(5s); // reports until the close, then EOF rather than a timeout
 		EXPECT_FALSE(c->line(100ms));

@@ -88,7 +88,7 @@ TEST(ProtocolTest, VersionMessage)
 {
 	EXPECT_EQ(
 		handtrack::version_message("0.1.0"),
-		"{\"class\":\"VERSION\",\"release\":\"0.1.0\",\"proto_major\":1,\"proto_minor\":1}"
+		"{\"class\":\"VERSION\",\"release\":\"0.1.0\",\"proto_major\":1,\"proto_minor\":2}"
 		"\n");
 }
 
@@ -175,7 +175,34 @@ TEST(ProtocolTest, StatusMessage)
 	EXPECT_EQ(handtrack::status_message(s),
 		  "{\"class\":\"STATUS\",\"source\":\"/dev/video0\",\"mode\":\"T\",\"fps\":29.97,"
 		  "\"frames\":1000,\"drops\":2,\"clients\":3,\"slow_clients_dropped\":1,"
-		  "\"uptime_s\":33.367}\n");
+		  "\"uptime_s\":33.367,\"source_state\":\"live\",\"source_losses\":0,"
+		  "\"camera_dropped\":0,\"corrupt_frames\":0,\"host_timestamps\":0}\n");
+	s.source_live = false;
+	s.source_losses = 2;
+	s.camera_dropped = 5;
+	s.corrupt_frames = 1;
+	s.host_timestamps = 7;
+	const std::string line = handtrack::status_message(s);
+	EXPECT_NE(line.find("\"source_state\":\"lost\",\"source_losses\":2,\"camera_dropped\":5,"
+			    "\"corrupt_frames\":1,\"host_timestamps\":7}"),
+		  std::string::npos)
+		<< line;
+}
+
+TEST(ProtocolTest, SourceMessageSaysWhyOnlyWhenLost)
+{
+	handtrack::SourceEvent e;
+	e.live = false;
+	e.source = "v4l2:/dev/video0";
+	e.message = "/dev/video0: VIDIOC_DQBUF: No such device";
+	e.losses = 1;
+	EXPECT_EQ(handtrack::source_message(e),
+		  "{\"class\":\"SOURCE\",\"state\":\"lost\",\"source\":\"v4l2:/dev/video0\","
+		  "\"losses\":1,\"message\":\"/dev/video0: VIDIOC_DQBUF: No such device\"}\n");
+	e.live = true;
+	EXPECT_EQ(handtrack::source_message(e),
+		  "{\"class\":\"SOURCE\",\"state\":\"live\",\"source\":\"v4l2:/dev/video0\","
+		  "\"losses\":1}\n");
 }
 
 TEST(ProtocolTest, ErrorMessageEscapesAndSurvivesInvalidUtf8)
@@ -336,12 +363,13 @@ protected:
 
 json ProtocolSchemaTest::schema_;
 
-TEST_F(ProtocolSchemaTest, SchemaHasTheFourClassesAndAClosedHand)
+TEST_F(ProtocolSchemaTest, SchemaHasTheFiveClassesAndAClosedHand)
 {
 	std::vector<std::string> classes;
 	for (const auto &candidate : schema_["oneOf"])
 		classes.push_back(resolve(candidate)["properties"]["class"]["const"]);
-	EXPECT_EQ(classes, (std::vector<std::string>{"VERSION", "HANDS", "STATUS", "ERROR"}));
+	EXPECT_EQ(classes,
+		  (std::vector<std::string>{"VERSION", "HANDS", "STATUS", "SOURCE", "ERROR"}));
 	const json &hand = schema_["$defs"]["hand"];
 	EXPECT_EQ(hand["additionalProperties"], false);
 	EXPECT_EQ(hand["properties"]["state"]["enum"], (json{"tracked", "occluded", "lost"}));
@@ -362,4 +390,9 @@ TEST_F(ProtocolSchemaTest, EveryMessageConforms)
 	status.mode = "DT"; // the daemon always names its mode; the schema lists them
 	expect_conforms(handtrack::status_message(status));
 	expect_conforms(handtrack::error_message("empty request"));
+	handtrack::SourceEvent lost;
+	lost.live = false;
+	lost.message = "gone";
+	expect_conforms(handtrack::source_message(lost));
+	expect_conforms(handtrack::source_message(handtrack::SourceEvent{}));
 }

@@ -5,13 +5,62 @@
 
 #include "daemon.hpp"
 #include "frame_ring.hpp"
+#include "libcamera_source.hpp"
 #include "unix_socket.hpp"
+#include "v4l2_camera.hpp"
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cstdio>
 
 using namespace handtrack;
+
+namespace
+{
+
+void print_devices()
+{
+	const std::vector<V4l2DeviceInfo> devices = list_v4l2_devices();
+	std::printf("V4L2 capture devices:%s\n", devices.empty() ? " none" : "");
+	for (const V4l2DeviceInfo &d : devices) {
+		std::printf("  v4l2:%s  %s (%s, %s)%s\n", d.path.c_str(), d.card.c_str(),
+			    d.driver.c_str(), d.bus.c_str(),
+			    d.streaming ? "" : "  no streaming I/O");
+		for (const V4l2FormatInfo &f : d.formats) {
+			const auto &known = supported_fourccs();
+			const bool converted =
+				std::find(known.begin(), known.end(), f.fourcc) != known.end();
+			std::printf("    %-4s %s%s\n", fourcc_to_string(f.fourcc).c_str(),
+				    f.description.c_str(), converted ? "" : "  (not converted)");
+			if (f.stepwise && f.sizes.size() == 2) {
+				std::printf("      %dx%d to %dx%d in steps of %dx%d\n",
+					    f.sizes[0].size.width, f.sizes[0].size.height,
+					    f.sizes[1].size.width, f.sizes[1].size.height,
+					    f.step.width, f.step.height);
+				continue;
+			}
+			for (const V4l2SizeInfo &s : f.sizes) {
+				std::string rates;
+				for (double r : s.rates) {
+					char buffer[32];
+					std::snprintf(buffer, sizeof buffer, "%s%g",
+						      rates.empty() ? "" : " ", r);
+					rates += buffer;
+				}
+				std::printf("      %dx%d%s%s%s\n", s.size.width, s.size.height,
+					    rates.empty() ? "" : " @ ", rates.c_str(),
+					    rates.empty() ? "" : " fps");
+			}
+		}
+	}
+	const std::vector<std::string> cameras = list_libcamera_cameras();
+	std::printf("libcamera cameras:%s\n", cameras.empty() ? " none" : "");
+	for (const std::string &c : cameras)
+		std::printf("  libcamera:%s\n", c.c_str());
+}
+
+} // namespace
 
 int main(int argc, char **argv)
 {
@@ -26,10 +75,19 @@ int main(int argc, char **argv)
 	DaemonOptions o;
 	std::vector<std::string> sets;
 	std::string socket_path;
-	app.add_option("--source", o.source,
-		       "Where frames come from: file:PATH (any video OpenCV decodes) or "
-		       "synthetic[:SCENE] (handtrack scenes lists them)")
-		->capture_default_str();
+	app.add_option(
+		"--source", o.source,
+		"Where frames come from: v4l2:/dev/videoN[?format=YUYV&size=640x480&fps=30"
+		"&buffers=4&timeout_ms=2000], libcamera:ID|INDEX[?...], file:PATH (any video "
+		"OpenCV decodes) or synthetic[:SCENE] (handtrack scenes lists them). Default: "
+		"the first camera found (--list-devices), else the synthetic scene, looping");
+	bool list_devices = false;
+	app.add_flag("--list-devices", list_devices,
+		     "List the V4L2 capture devices (formats, sizes, rates) and libcamera "
+		     "cameras, then exit");
+	app.add_option("--camera-buffers", o.camera_buffers,
+		       "Driver buffers to ask a camera for (default: the profile's, else 4)")
+		->check(CLI::Range(2, 32));
 	app.add_option("--socket", socket_path,
 		       "UNIX socket to serve (default $XDG_RUNTIME_DIR/handtrack.sock, or "
 		       "/run/handtrack/handtrack.sock as root)");
@@ -84,12 +142,25 @@ int main(int argc, char **argv)
 		return code == 0 ? kExitOk : kExitUsage;
 	}
 
+	if (list_devices) {
+		print_devices();
+		return kExitOk;
+	}
 	if (app.count("--source") == 0) {
-		// Cameras arrive with issue 7; until then the default source is the scene, and a
-		// daemon should not stop after ten seconds of it.
-		o.loop = true;
-		std::fprintf(stderr, "handtrackd: no --source and no camera support in this build: "
-				     "using the synthetic scene, looping\n");
+		o.source = first_camera_uri();
+		if (o.source.empty()) {
+			// A daemon without a camera still serves the scene, and should not stop
+			// after ten seconds of it.
+			o.source = "synthetic";
+			o.loop = true;
+			std::fprintf(stderr,
+				     "handtrackd: no --source and no camera found: using the "
+				     "synthetic scene, looping\n");
+		} else {
+			std::fprintf(stderr,
+				     "handtrackd: no --source: using the first camera, %s\n",
+				     o.source.c_str());
+		}
 	}
 	std::string error;
 	if (!profile_name.empty()) {
@@ -104,6 +175,8 @@ int main(int argc, char **argv)
 			o.ring_slots = std::size_t(p.ring_slots);
 		if (app.count("--threads") == 0)
 			o.cv_threads = p.threads;
+		if (app.count("--camera-buffers") == 0)
+			o.camera_buffers = p.camera_buffers;
 		o.capture_size = p.size;
 		sets.insert(sets.begin(), p.sets.begin(), p.sets.end()); // the user's --set win
 	}

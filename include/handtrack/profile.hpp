@@ -22,7 +22,8 @@ struct Profile {
 	int memory_mb = 0; // peak resident set allowed
 	Mode mode = Mode::DTL;
 	int ring_slots = 4;
-	int threads = 2; // OpenCV worker threads
+	int threads = 2;        // OpenCV worker threads
+	int camera_buffers = 4; // V4L2/libcamera driver buffers (optional key, 2..32)
 	// Parameters set by the profile ("KEY=VALUE", as --set), before the user's own.
 	std::vector<std::string> sets;
 };

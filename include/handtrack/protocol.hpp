@@ -19,7 +19,7 @@ namespace handtrack
 {
 
 constexpr int kProtoMajor = 1;
-constexpr int kProtoMinor = 1; // 1.1: a hand's "event" (DTL)
+constexpr int kProtoMinor = 2; // 1.1: a hand's "event" (DTL); 1.2: SOURCE, camera counts in STATUS
 // Longest request line accepted, without its "\n": a bound for the daemon's read buffer too.
 constexpr std::size_t kMaxRequestBytes = 1024;
 
@@ -61,9 +61,25 @@ struct StatusInfo {
 	int clients = 0;
 	std::int64_t slow_clients_dropped = 0; // clients disconnected for not reading
 	double uptime_s = 0.0;
+	bool source_live = true;          // "source_state": "live" or "lost"
+	std::int64_t source_losses = 0;   // times the source was lost
+	std::int64_t camera_dropped = 0;  // frames the camera numbered but never delivered
+	std::int64_t corrupt_frames = 0;  // frames flagged bad or not convertible, skipped
+	std::int64_t host_timestamps = 0; // frames the camera gave no timestamp for
 };
 
 // {"class":"STATUS",..} with the keys of StatusInfo; fps rounded to 0.01, uptime to 0.001 s.
 std::string status_message(const StatusInfo &s);
+
+struct SourceEvent {
+	bool live = true;
+	std::string source;  // as in STATUS
+	std::string message; // why it was lost; absent when live
+	std::int64_t losses = 0;
+};
+
+// {"class":"SOURCE","state":"lost"|"live","source":..,"losses":..[,"message":..]}: sent to
+// watchers when the camera is lost (the daemon then retries) and when it delivers again.
+std::string source_message(const SourceEvent &e);
 
 } // namespace handtrack

@@ -1,6 +1,8 @@
 // Frame sources: where frames come from. URIs:
-//   file:PATH            any video OpenCV decodes
-//   synthetic[:SCENE]    the built-in renderer (synthetic_scene.hpp)
+//   file:PATH                 any video OpenCV decodes
+//   synthetic[:SCENE]         the built-in renderer (synthetic_scene.hpp)
+//   v4l2:/dev/videoN[?OPTS]   a V4L2 camera (platform/v4l2_source.hpp)
+//   libcamera:ID|INDEX        a libcamera camera (platform/libcamera_source.hpp)
 #pragma once
 
 #include "handtrack/synthetic_scene.hpp"
@@ -20,6 +22,21 @@ struct FrameInfo {
 	std::int64_t sequence = 0;       // 0, 1, 2, ... in capture order
 	std::int64_t timestamp_ns = 0;   // capture time on the steady clock (or the video's clock)
 	std::optional<SceneTruth> truth; // exact ground truth, synthetic sources only
+	bool device_timestamp = true;    // false: a camera gave no time, so the host stamped it
+};
+
+// What a live source has counted so far. Read from any thread.
+struct SourceCounters {
+	std::int64_t camera_dropped = 0;  // frames the device numbered but never delivered
+	std::int64_t corrupt = 0;         // frames flagged bad or that did not convert, skipped
+	std::int64_t host_timestamps = 0; // frames the device gave no timestamp for
+};
+
+// What the profile or the daemon would like from a camera; a URI's own options win.
+struct SourceHints {
+	cv::Size size; // empty: the source's choice
+	double fps = 0.0;
+	int buffers = 0; // 0: the source's default
 };
 
 // The daemon's capture thread calls read in a loop and pushes each frame into its ring, so a
@@ -35,6 +52,14 @@ public:
 	// Whether the stream can be held up without losing frames: true for recordings and
 	// generators, false for a camera, whose frames are lost if not taken in time.
 	virtual bool can_wait() const { return true; }
+	// After read returned false: true when the device failed or stopped delivering (worth
+	// reopening), false at the stream's real end.
+	virtual bool lost() const { return false; }
+	// Why it was lost, for the SOURCE report.
+	virtual std::string lost_reason() const { return {}; }
+	// From another thread: make a blocked read return false soon (the daemon is stopping).
+	virtual void interrupt() {}
+	virtual SourceCounters counters() const { return {}; }
 	virtual std::string describe() const = 0;
 	virtual double fps() const = 0;
 	virtual cv::Size size() const = 0;
@@ -44,7 +69,11 @@ public:
 
 // Null (with *error naming the problem) for an unknown scheme, a file that
 // does not open, or an unknown scene.
-std::unique_ptr<FrameSource> open_source(std::string_view uri, std::string *error);
+std::unique_ptr<FrameSource> open_source(std::string_view uri, std::string *error,
+					 const SourceHints &hints = {});
+
+// The first camera found (V4L2, then libcamera) as a source URI; empty when there is none.
+std::string first_camera_uri();
 
 // source's frames resized to size (INTER_AREA), for a profile's capture size on
 // sources that cannot be asked for one (recordings, scenes). Allocates its
