@@ -191,6 +191,7 @@ int run_daemon(const DaemonOptions &options)
 	SourceHints hints;
 	hints.size = capture_size; // a camera is asked for the profile's size first
 	hints.buffers = options.camera_buffers;
+	hints.fps = options.camera_fps;
 	const auto open = [capture_size, hints](const std::string &uri, std::string *why) {
 		return resized_source(open_source(uri, why, hints), capture_size);
 	};

@@ -35,7 +35,8 @@ struct DaemonOptions {
 	bool loop = false;            // restart a recording at its end
 	int wait_clients = 0;         // start capture once this many clients watch
 	std::size_t ring_slots = 4;
-	int camera_buffers = 0; // driver buffers asked of a camera; 0: the source's default (4)
+	int camera_buffers = 0;  // driver buffers asked of a camera; 0: the source's default (4)
+	double camera_fps = 0.0; // frame rate asked of a camera (a profile's); 0: 30
 	std::size_t client_buffer_bytes = 256 * 1024;
 	int max_clients = 64;
 	int cv_threads = -1;   // OpenCV's worker threads; -1 leaves OpenCV's default

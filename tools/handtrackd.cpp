@@ -178,6 +178,7 @@ int main(int argc, char **argv)
 		if (app.count("--camera-buffers") == 0)
 			o.camera_buffers = p.camera_buffers;
 		o.capture_size = p.size;
+		o.camera_fps = p.fps;
 		sets.insert(sets.begin(), p.sets.begin(), p.sets.end()); // the user's --set win
 	}
 	Mode mode = Mode::T;
