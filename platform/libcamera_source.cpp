@@ -216,11 +216,13 @@ public:
 					reason_ = id_ + ": the camera was disconnected";
 					return false;
 				}
-				// Latest frame: older completed requests go straight back.
+				// Latest frame: older completed requests go straight back. They are
+				// not counted here: they leave a gap in the sequence of the frames
+				// taken, which take() counts, as the V4L2 source counts the frames
+				// its driver skipped.
 				while (done_.size() > 1) {
 					requeue(done_.front());
 					done_.pop_front();
-					camera_dropped_.fetch_add(1, std::memory_order_relaxed);
 				}
 				request = done_.front();
 				done_.pop_front();
@@ -309,8 +311,18 @@ private:
 		if (request->status() != lc::Request::RequestComplete)
 			return false;
 		const lc::FrameBuffer *buffer = request->findBuffer(stream_);
+		if (buffer == nullptr)
+			return false;
+		// Before the checks below, so that a bad frame is counted as corrupt only, not
+		// also as a gap before the next good one.
+		const unsigned sequence = buffer->metadata().sequence;
+		if (have_sequence_ && sequence > last_sequence_ + 1)
+			camera_dropped_.fetch_add(sequence - last_sequence_ - 1,
+						  std::memory_order_relaxed);
+		have_sequence_ = true;
+		last_sequence_ = sequence;
 		const auto it = mapped_.find(buffer);
-		if (buffer == nullptr || it == mapped_.end() ||
+		if (it == mapped_.end() ||
 		    buffer->metadata().status != lc::FrameMetadata::FrameSuccess)
 			return false;
 		std::size_t used = 0;
@@ -330,12 +342,6 @@ private:
 					.count();
 		if (t <= 0)
 			host_timestamps_.fetch_add(1, std::memory_order_relaxed);
-		const unsigned sequence = buffer->metadata().sequence;
-		if (have_sequence_ && sequence > last_sequence_ + 1)
-			camera_dropped_.fetch_add(sequence - last_sequence_ - 1,
-						  std::memory_order_relaxed);
-		have_sequence_ = true;
-		last_sequence_ = sequence;
 		info.sequence = sequence;
 		info.truth.reset();
 		return true;
@@ -429,14 +435,8 @@ std::unique_ptr<FrameSource> open_libcamera_source(std::string_view text, const 
 {
 	V4l2Uri uri;
 	// The same options as v4l2:, with a camera id or index in place of the device path.
-	if (!parse_v4l2_uri(text, uri, error))
+	if (!parse_camera_uri(text, hints, uri, error))
 		return nullptr;
-	if (uri.request.size.empty())
-		uri.request.size = hints.size;
-	if (uri.request.fps == 0.0)
-		uri.request.fps = hints.fps;
-	if (hints.buffers > 0 && text.find("buffers=") == std::string_view::npos)
-		uri.request.buffers = hints.buffers;
 	auto source = std::make_unique<LibcameraSource>();
 	if (!source->start(std::string(text), uri, error))
 		return nullptr;

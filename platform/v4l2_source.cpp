@@ -193,18 +193,26 @@ bool parse_v4l2_uri(std::string_view text, V4l2Uri &uri, std::string *error)
 	return true;
 }
 
-std::unique_ptr<FrameSource> open_v4l2_source(std::string_view text, const SourceHints &hints,
-					      std::string *error, V4l2Io &io)
+bool parse_camera_uri(std::string_view text, const SourceHints &hints, V4l2Uri &uri,
+		      std::string *error)
 {
-	V4l2Uri uri;
 	if (!parse_v4l2_uri(text, uri, error))
-		return nullptr;
+		return false;
 	if (uri.request.size.empty())
 		uri.request.size = hints.size;
 	if (uri.request.fps == 0.0)
 		uri.request.fps = hints.fps;
 	if (hints.buffers > 0 && text.find("buffers=") == std::string_view::npos)
 		uri.request.buffers = hints.buffers;
+	return true;
+}
+
+std::unique_ptr<FrameSource> open_v4l2_source(std::string_view text, const SourceHints &hints,
+					      std::string *error, V4l2Io &io)
+{
+	V4l2Uri uri;
+	if (!parse_camera_uri(text, hints, uri, error))
+		return nullptr;
 	auto source = std::make_unique<V4l2Source>(io, std::move(uri));
 	std::string why;
 	if (!source->start(&why)) {

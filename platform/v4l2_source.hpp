@@ -27,6 +27,10 @@ struct V4l2Uri {
 
 // The part after "v4l2:". False with *error naming the bad option or value.
 bool parse_v4l2_uri(std::string_view text, V4l2Uri &uri, std::string *error);
+// The same, with what the text leaves out (size, fps, buffers) taken from hints; libcamera: URIs
+// have the same options.
+bool parse_camera_uri(std::string_view text, const SourceHints &hints, V4l2Uri &uri,
+		      std::string *error);
 
 // Null with *error when the device cannot be opened or negotiated.
 std::unique_ptr<FrameSource> open_v4l2_source(std::string_view text, const SourceHints &hints,

@@ -35,7 +35,8 @@ TEST(LibcameraSource, DrmFormatsMapToTheSameMemoryLayoutInV4l2)
 
 TEST(LibcameraSource, NegotiatesAsV4l2DoesAndLeavesOutWhatItCannotConvert)
 {
-	// vimc's scaler offers these at 640x480 and more.
+	// vimc through libcamera 0.0.3 offers BGR888 and RGB888 (scripts/vm-test, part d); XRGB8888
+	// stands for a format the converter does not take.
 	const std::vector<LibcameraFormat> formats = {
 		{drm('B', 'G', '2', '4'), {{640, 480}, {1920, 1080}}},
 		{drm('X', 'R', '2', '4'), {{640, 480}}},
