@@ -214,6 +214,7 @@ int run_daemon(const DaemonOptions &options)
 
 	PublisherOptions publisher_options;
 	publisher_options.socket_path = options.socket_path;
+	publisher_options.socket_group = options.socket_group;
 	publisher_options.client_buffer_bytes = options.client_buffer_bytes;
 	publisher_options.max_clients = options.max_clients;
 	ListenError listen_error = ListenError::None;

@@ -26,6 +26,7 @@ enum DaemonExit : int {
 struct DaemonOptions {
 	std::string source = "synthetic";
 	std::string socket_path;
+	std::string socket_group; // the socket file's group (mode 0660); empty: the daemon's own
 	std::string mode = "T";
 	std::string preset = "default";
 	Config config = Config::defaults();

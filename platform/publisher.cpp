@@ -34,7 +34,7 @@ std::unique_ptr<Publisher> Publisher::create(const PublisherOptions &options, Li
 					     std::string *error)
 {
 	std::unique_ptr<Publisher> p(new Publisher(options));
-	p->listener_ = listen_unix(options.socket_path, kind, error);
+	p->listener_ = listen_unix(options.socket_path, kind, error, options.socket_group);
 	if (!p->listener_)
 		return nullptr;
 	p->wake_fd_.reset(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));

@@ -28,6 +28,7 @@ namespace handtrack
 
 struct PublisherOptions {
 	std::string socket_path;
+	std::string socket_group; // given the socket file when not empty (unix_socket.hpp)
 	std::size_t client_buffer_bytes = 256 * 1024; // output buffered per client
 	int max_clients = 64;
 	std::string release = HANDTRACK_VERSION;

@@ -4,8 +4,10 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <vector>
 
 #include <fcntl.h>
+#include <grp.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -74,8 +76,34 @@ std::string default_socket_path(std::string *error)
 	return {};
 }
 
-UniqueFd listen_unix(const std::string &path, ListenError &kind, std::string *error)
+bool find_group(const std::string &group, gid_t &gid, std::string *error)
 {
+	if (!group.empty() && group.find_first_not_of("0123456789") == std::string::npos) {
+		gid = gid_t(std::stoul(group));
+		return true;
+	}
+	std::vector<char> buffer(16384);
+	struct group entry;
+	struct group *found = nullptr;
+	if (group.empty() ||
+	    ::getgrnam_r(group.c_str(), &entry, buffer.data(), buffer.size(), &found) != 0 ||
+	    found == nullptr) {
+		if (error)
+			*error = "--socket-group " + group + ": no such group";
+		return false;
+	}
+	gid = found->gr_gid;
+	return true;
+}
+
+UniqueFd listen_unix(const std::string &path, ListenError &kind, std::string *error,
+		     const std::string &group)
+{
+	gid_t gid = 0;
+	if (!group.empty() && !find_group(group, gid, error)) {
+		kind = ListenError::InvalidPath;
+		return {};
+	}
 	sockaddr_un addr;
 	if (!make_address(path, addr, error)) {
 		kind = ListenError::InvalidPath;
@@ -119,10 +147,28 @@ UniqueFd listen_unix(const std::string &path, ListenError &kind, std::string *er
 			*error = errno_text("cannot create socket for", path);
 		return {};
 	}
-	if (::bind(fd.get(), reinterpret_cast<const sockaddr *>(&addr), sizeof addr) != 0) {
+	// bind makes the file with 0777 less the umask: narrow the umask around it, so the socket
+	// is never more open than 0660, not even for a moment.
+	const mode_t old_mask = ::umask(0117);
+	const int bound = ::bind(fd.get(), reinterpret_cast<const sockaddr *>(&addr), sizeof addr);
+	const int bind_errno = errno;
+	::umask(old_mask);
+	if (bound != 0) {
+		errno = bind_errno;
 		kind = errno == EADDRINUSE ? ListenError::InUse : ListenError::System;
 		if (error)
 			*error = errno_text("cannot bind socket", path);
+		return {};
+	}
+	if (::chmod(path.c_str(), 0660) != 0 ||
+	    (!group.empty() && ::chown(path.c_str(), uid_t(-1), gid) != 0)) {
+		kind = ListenError::System;
+		if (error)
+			*error = errno_text(group.empty()
+						    ? std::string("cannot set the mode of")
+						    : "cannot give group " + group + " the socket",
+					    path);
+		::unlink(path.c_str());
 		return {};
 	}
 	if (::listen(fd.get(), 64) != 0) {

@@ -5,6 +5,8 @@
 #include <chrono>
 #include <string>
 
+#include <sys/types.h>
+
 namespace handtrack
 {
 
@@ -38,8 +40,14 @@ enum class ListenError { None, InvalidPath, InUse, NotASocket, System };
 // A non-blocking listening socket bound to path. A path that answers connect() belongs to a
 // live daemon: InUse, nothing touched. A socket file nobody answers is stale and replaced.
 // Any other kind of file there is NotASocket, and left alone. Creates the parent directory
-// only for the root default (/run/handtrack).
-UniqueFd listen_unix(const std::string &path, ListenError &kind, std::string *error);
+// only for the root default (/run/handtrack). The socket file is made with mode 0660 (read and
+// write for its owner and group only: connecting needs write permission) and, when group is not
+// empty, given to that group (a name or a number), so that members of, say, "video" may connect.
+UniqueFd listen_unix(const std::string &path, ListenError &kind, std::string *error,
+		     const std::string &group = {});
+
+// The id of a group given by name or number; false with *error naming it when there is none.
+bool find_group(const std::string &group, gid_t &gid, std::string *error);
 
 // A blocking connected socket, or an invalid fd with *error naming the path and the reason.
 UniqueFd connect_unix(const std::string &path, std::string *error);

@@ -21,9 +21,11 @@
 #include <sstream>
 #include <thread>
 
+#include <grp.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
+#include <unistd.h>
 
 using namespace handtrack;
 using namespace handtrack::test;
@@ -124,6 +126,29 @@ void stall(Client &c)
 }
 
 } // namespace
+
+TEST_F(DaemonTest, TheSocketIsForItsOwnerAndGroupOnly)
+{
+	{
+		auto d = start({"--source", "synthetic:basic", "--wait-clients", "1"});
+		struct stat st;
+		ASSERT_EQ(::stat(socket_.c_str(), &st), 0);
+		EXPECT_TRUE(S_ISSOCK(st.st_mode));
+		EXPECT_EQ(st.st_mode & 07777, 0660u) << std::oct << (st.st_mode & 07777);
+		EXPECT_EQ(st.st_gid, ::getegid());
+	}
+	// A group by name: one this process is in, so the daemon may give it the socket.
+	const struct group *own = ::getgrgid(::getegid());
+	ASSERT_NE(own, nullptr);
+	auto d = start({"--source", "synthetic:basic", "--wait-clients", "1", "--socket-group",
+			own->gr_name});
+	struct stat st;
+	ASSERT_EQ(::stat(socket_.c_str(), &st), 0);
+	EXPECT_EQ(st.st_mode & 07777, 0660u);
+	EXPECT_EQ(st.st_gid, own->gr_gid);
+	Client c(socket_);
+	EXPECT_TRUE(c.connected()) << c.error();
+}
 
 TEST_F(DaemonTest, GreetsWithVersionFirst)
 {
@@ -605,6 +630,17 @@ TEST_F(DaemonTest, BadOptionsNameTheValue)
 		{{"--source", "synthetic:nosuch"}, 1, "nosuch"},
 		{{"--bogus"}, 2, "--bogus"},
 		{{"--profile", "phone-huge"}, 2, "unknown profile 'phone-huge'"},
+		{{"--socket-group", "no-such-group-xyz"},
+		 2,
+		 "--socket-group no-such-group-xyz: no such group"},
+		{{"--camera-buffers", "1"}, 2, "--camera-buffers"},
+		{{"--source", "v4l2:/dev/no-such-video"},
+		 1,
+		 "/dev/no-such-video: cannot open: no such device"},
+		{{"--source", "v4l2:/dev/video0?fmt=YUYV"}, 1, "unknown option 'fmt'"},
+		{{"--source", "libcamera:/no/such/camera"},
+		 1,
+		 "libcamera:/no/such/camera: no such camera"},
 		{{"--mode", "DT", "--set", "detection.model=/no/model.yml.gz"},
 		 1,
 		 "/no/model.yml.gz"},

@@ -91,6 +91,9 @@ int main(int argc, char **argv)
 	app.add_option("--socket", socket_path,
 		       "UNIX socket to serve (default $XDG_RUNTIME_DIR/handtrack.sock, or "
 		       "/run/handtrack/handtrack.sock as root)");
+	app.add_option("--socket-group", o.socket_group,
+		       "Group (name or number) given the socket file, which is mode 0660: its "
+		       "members may connect (default: the daemon's own group)");
 	app.add_option("--mode", o.mode,
 		       "Pipeline configuration: T (tracking), DT (detection + tracking), DTL "
 		       "(detection + "
@@ -146,22 +149,6 @@ int main(int argc, char **argv)
 		print_devices();
 		return kExitOk;
 	}
-	if (app.count("--source") == 0) {
-		o.source = first_camera_uri();
-		if (o.source.empty()) {
-			// A daemon without a camera still serves the scene, and should not stop
-			// after ten seconds of it.
-			o.source = "synthetic";
-			o.loop = true;
-			std::fprintf(stderr,
-				     "handtrackd: no --source and no camera found: using the "
-				     "synthetic scene, looping\n");
-		} else {
-			std::fprintf(stderr,
-				     "handtrackd: no --source: using the first camera, %s\n",
-				     o.source.c_str());
-		}
-	}
 	std::string error;
 	if (!profile_name.empty()) {
 		Profile p;
@@ -191,10 +178,31 @@ int main(int argc, char **argv)
 		return kExitUsage;
 	}
 	o.config.mode = mode;
+	gid_t unused_gid;
+	if (!o.socket_group.empty() && !find_group(o.socket_group, unused_gid, &error)) {
+		std::fprintf(stderr, "handtrackd: %s\n", error.c_str());
+		return kExitUsage;
+	}
 	o.socket_path = socket_path.empty() ? default_socket_path(&error) : socket_path;
 	if (o.socket_path.empty()) {
 		std::fprintf(stderr, "handtrackd: %s\n", error.c_str());
 		return kExitUsage;
+	}
+	if (app.count("--source") == 0) {
+		o.source = first_camera_uri();
+		if (o.source.empty()) {
+			// A daemon without a camera still serves the scene, and should not stop
+			// after ten seconds of it.
+			o.source = "synthetic";
+			o.loop = true;
+			std::fprintf(stderr,
+				     "handtrackd: no --source and no camera found: using the "
+				     "synthetic scene, looping\n");
+		} else {
+			std::fprintf(stderr,
+				     "handtrackd: no --source: using the first camera, %s\n",
+				     o.source.c_str());
+		}
 	}
 	return run_daemon(o);
 }
