@@ -117,3 +117,37 @@ if(benchmark_FOUND)
 	target_compile_definitions(handtrack_bench PRIVATE HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 	target_sources(handtrack_bench PRIVATE bench/colour_bench.cpp)
 endif()
+
+# Installation: the daemon and the tool, and what they load at run time beside them
+# (src/data_files.cpp finds PREFIX/share/handtrack from PREFIX/bin).
+include(GNUInstallDirs)
+install(TARGETS handtrackd handtrack-tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES models/hand_detector.yml.gz DESTINATION ${CMAKE_INSTALL_DATADIR}/handtrack/models)
+install(FILES profiles/profiles.json DESTINATION ${CMAKE_INSTALL_DATADIR}/handtrack/profiles)
+install(FILES docs/PROTOCOL.md docs/protocol.schema.json examples/client.py
+	DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# systemd: the service (Type=notify, watchdog, hardened), its socket, and its user.
+install(FILES systemd/handtrackd.service systemd/handtrackd.socket
+	DESTINATION lib/systemd/system)
+install(FILES systemd/handtrack.sysusers DESTINATION lib/sysusers.d
+	RENAME handtrack.conf)
+
+# A Debian package (cpack -G DEB in the build folder); its run-time dependencies come from
+# dpkg-shlibdeps on the installed binaries, so they follow what the build linked.
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME handtrack)
+set(CPACK_PACKAGE_CONTACT "handtrack developers <handtrack@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
+	"real-time two-hand tracker daemon publishing both hands over a UNIX socket")
+set(CPACK_DEBIAN_PACKAGE_SECTION video)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+# Not a library dependency: the face detector's Haar cascade (Config face.cascade).
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "opencv-data")
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_SOURCE_DIR}/systemd/postinst)
+include(CPack)
+if(HANDTRACK_TESTS AND NOT CMAKE_CROSSCOMPILING)
+	add_test(NAME Package.DebianPackageHoldsTheDaemonItsDataAndDependencies
+		COMMAND ${CMAKE_SOURCE_DIR}/tests/package_test.sh ${CMAKE_BINARY_DIR})
+endif()

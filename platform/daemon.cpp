@@ -7,6 +7,7 @@
 #include "capture_thread.hpp"
 #include "frame_ring.hpp"
 #include "publisher.hpp"
+#include "systemd.hpp"
 
 #include <array>
 #include <atomic>
@@ -57,6 +58,9 @@ public:
 	}
 
 	std::int64_t frames() const { return frames_.load(std::memory_order_relaxed); }
+	// Grows on every turn of the loop (a frame, or a wait of at most 20 ms for one): a
+	// tracker stuck inside a stage stops it, which the systemd watchdog is fed from.
+	std::uint64_t heartbeat() const { return heartbeat_.load(std::memory_order_relaxed); }
 	// Frames after the first over the time from the first report to the last, once the
 	// thread has ended: the steady-state rate, start-up excluded.
 	double fps_overall() const
@@ -74,6 +78,7 @@ private:
 		ReportContext context;
 		context.mode = mode_;
 		for (;;) {
+			heartbeat_.fetch_add(1, std::memory_order_relaxed);
 			announce_source_changes();
 			const FrameRing::Slot *slot = ring_.begin_read();
 			if (slot == nullptr) {
@@ -148,6 +153,7 @@ private:
 	std::int64_t source_changes_seen_ = 0;
 	std::thread thread_;
 	std::atomic<std::int64_t> frames_{0};
+	std::atomic<std::uint64_t> heartbeat_{0};
 	std::atomic<double> fps_{0.0};
 	std::array<std::int64_t, 30> times_{};
 	std::size_t count_ = 0;
@@ -212,7 +218,14 @@ int run_daemon(const DaemonOptions &options)
 		return kExitFailure;
 	}
 
+	std::string activation_error;
+	const int activated = activated_socket(&activation_error);
+	if (!activation_error.empty()) {
+		std::fprintf(stderr, "handtrackd: %s\n", activation_error.c_str());
+		return kExitFailure;
+	}
 	PublisherOptions publisher_options;
+	publisher_options.listen_fd = activated;
 	publisher_options.socket_path = options.socket_path;
 	publisher_options.socket_group = options.socket_group;
 	publisher_options.client_buffer_bytes = options.client_buffer_bytes;
@@ -242,10 +255,12 @@ int run_daemon(const DaemonOptions &options)
 	std::fprintf(stderr,
 		     "handtrackd %s: listening on %s; source %s (%dx%d, %.2f fps%s%s%s), mode %s, "
 		     "preset %s\n",
-		     HANDTRACK_VERSION, options.socket_path.c_str(), described.c_str(), size.width,
-		     size.height, source_fps, options.fast ? ", unpaced" : "",
-		     options.no_drop ? ", no drops" : "", options.loop ? ", looping" : "",
-		     options.mode.c_str(), options.preset.c_str());
+		     HANDTRACK_VERSION,
+		     activated >= 0 ? "the socket systemd passed (fd 3)"
+				    : options.socket_path.c_str(),
+		     described.c_str(), size.width, size.height, source_fps,
+		     options.fast ? ", unpaced" : "", options.no_drop ? ", no drops" : "",
+		     options.loop ? ", looping" : "", options.mode.c_str(), options.preset.c_str());
 	tracking.start();
 	if (options.wait_clients == 0)
 		capture.start();
@@ -271,18 +286,38 @@ int run_daemon(const DaemonOptions &options)
 		return s;
 	};
 	bool signalled = false;
+	const SystemdNotifier systemd = SystemdNotifier::from_environment();
 	Publisher::Hooks hooks;
 	hooks.on_stop = [&](int signo) {
-		if (!signalled)
+		if (!signalled) {
 			std::fprintf(stderr, "handtrackd: %s, stopping\n", strsignal(signo));
+			systemd.notify("STOPPING=1");
+		}
 		signalled = true;
 		capture.request_stop();
 	};
 	hooks.status = status;
+	// systemd: READY once clients can connect and capture is under way; the watchdog is fed at
+	// a third of its timeout, and only while the tracker thread still turns.
+	std::uint64_t last_heartbeat = ~std::uint64_t(0);
+	if (systemd.watchdog_timeout().count() > 0) {
+		hooks.tick_interval =
+			std::max(std::chrono::milliseconds(1),
+				 std::chrono::duration_cast<std::chrono::milliseconds>(
+					 systemd.watchdog_timeout() / 3));
+		hooks.tick = [&] {
+			const std::uint64_t beat = tracking.heartbeat();
+			if (beat != last_heartbeat)
+				systemd.notify("WATCHDOG=1");
+			last_heartbeat = beat;
+		};
+	}
+	systemd.notify("READY=1\nSTATUS=tracking " + described);
 	hooks.watchers_needed = options.wait_clients;
 	hooks.on_watchers = [&] { capture.start(); };
 	publisher->run(signals.fd(), hooks);
 
+	systemd.notify("STOPPING=1");
 	capture.request_stop();
 	capture.join();
 	tracking.join();

@@ -34,7 +34,10 @@ std::unique_ptr<Publisher> Publisher::create(const PublisherOptions &options, Li
 					     std::string *error)
 {
 	std::unique_ptr<Publisher> p(new Publisher(options));
-	p->listener_ = listen_unix(options.socket_path, kind, error, options.socket_group);
+	if (options.listen_fd >= 0)
+		p->listener_.reset(options.listen_fd);
+	else
+		p->listener_ = listen_unix(options.socket_path, kind, error, options.socket_group);
 	if (!p->listener_)
 		return nullptr;
 	p->wake_fd_.reset(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
@@ -42,7 +45,8 @@ std::unique_ptr<Publisher> Publisher::create(const PublisherOptions &options, Li
 		kind = ListenError::System;
 		if (error)
 			*error = std::string("cannot create eventfd: ") + std::strerror(errno);
-		::unlink(options.socket_path.c_str());
+		if (options.listen_fd < 0)
+			::unlink(options.socket_path.c_str());
 		return nullptr;
 	}
 	p->clients_.reserve(static_cast<std::size_t>(options.max_clients));
@@ -54,7 +58,8 @@ Publisher::~Publisher()
 	clients_.clear();
 	if (listener_) {
 		listener_.reset();
-		::unlink(options_.socket_path.c_str());
+		if (options_.listen_fd < 0)
+			::unlink(options_.socket_path.c_str());
 	}
 }
 
@@ -188,8 +193,14 @@ void Publisher::run(int signal_fd, const Hooks &hooks)
 	bool finished = false;
 	bool stopping = false;
 	Clock::time_point drain_deadline = Clock::time_point::max();
+	const bool ticking = hooks.tick && hooks.tick_interval.count() > 0;
+	Clock::time_point next_tick = Clock::now();
 
 	for (;;) {
+		if (ticking && Clock::now() >= next_tick) {
+			hooks.tick();
+			next_tick = Clock::now() + hooks.tick_interval;
+		}
 		drop_closed();
 		{
 			std::lock_guard<std::mutex> lock(inbox_mutex_);
@@ -223,6 +234,15 @@ void Publisher::run(int signal_fd, const Hooks &hooks)
 						 drain_deadline - Clock::now())
 						 .count()) +
 				     1;
+		if (ticking) {
+			const int to_tick =
+				int(std::chrono::duration_cast<std::chrono::milliseconds>(
+					    next_tick - Clock::now())
+					    .count()) +
+				1;
+			timeout_ms = timeout_ms < 0 ? std::max(to_tick, 0)
+						    : std::min(timeout_ms, std::max(to_tick, 0));
+		}
 		const int ready = ::poll(fds.data(), fds.size(), std::max(timeout_ms, -1));
 		if (ready < 0 && errno != EINTR) {
 			std::fprintf(stderr, "handtrackd: poll: %s\n", std::strerror(errno));

@@ -29,6 +29,9 @@ namespace handtrack
 struct PublisherOptions {
 	std::string socket_path;
 	std::string socket_group; // given the socket file when not empty (unix_socket.hpp)
+	// A listening socket made by someone else (systemd's socket activation): served as it
+	// is, and its file left in place at the end, since its owner made it. -1: make our own.
+	int listen_fd = -1;
 	std::size_t client_buffer_bytes = 256 * 1024; // output buffered per client
 	int max_clients = 64;
 	std::string release = HANDTRACK_VERSION;
@@ -61,6 +64,9 @@ public:
 		// Called once, when watchers_needed clients watch at the same time.
 		std::function<void()> on_watchers;
 		int watchers_needed = 0;
+		// Called about every tick_interval while the publisher runs (the systemd watchdog).
+		std::function<void()> tick;
+		std::chrono::milliseconds tick_interval{0};
 	};
 
 	// The calling thread serves clients until finish() was called and every posted report

@@ -1,5 +1,7 @@
 #include "handtrack/hand_detector.hpp"
 
+#include "handtrack/data_files.hpp"
+
 #include <cstdlib>
 
 namespace handtrack
@@ -7,11 +9,9 @@ namespace handtrack
 
 std::string default_model_path()
 {
-	// An installed daemon points HANDTRACK_MODEL at its data directory; a build
-	// tree uses the committed model.
 	if (const char *env = std::getenv("HANDTRACK_MODEL"); env && *env)
 		return env;
-	return HANDTRACK_DEFAULT_MODEL;
+	return shipped_file("models/hand_detector.yml.gz", HANDTRACK_DEFAULT_MODEL);
 }
 
 HandDetector::HandDetector(std::unique_ptr<HandClassifier> classifier)

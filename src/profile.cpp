@@ -1,5 +1,7 @@
 #include "handtrack/profile.hpp"
 
+#include "handtrack/data_files.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <cstdlib>
@@ -12,7 +14,7 @@ std::string default_profiles_path()
 {
 	if (const char *env = std::getenv("HANDTRACK_PROFILES"); env && *env)
 		return env;
-	return HANDTRACK_DEFAULT_PROFILES;
+	return shipped_file("profiles/profiles.json", HANDTRACK_DEFAULT_PROFILES);
 }
 
 bool parse_size(const std::string &text, cv::Size &out)

@@ -1,0 +1,15 @@
+// Where the files handtrack ships (the hand detector model, the profiles) are found: beside an
+// installed binary (PREFIX/bin/handtrackd -> PREFIX/share/handtrack/...), else in the source tree
+// the binary was built from, so a build tree needs no install step.
+#pragma once
+
+#include <string>
+
+namespace handtrack
+{
+
+// relative is the file's path under share/handtrack, such as "profiles/profiles.json";
+// source_tree_path is its path in the source tree.
+std::string shipped_file(const std::string &relative, const std::string &source_tree_path);
+
+} // namespace handtrack
