@@ -95,13 +95,53 @@ if(HANDTRACK_TESTS)
 	add_executable(handtrack_tests ${HANDTRACK_TEST_SOURCES})
 	target_include_directories(handtrack_tests PRIVATE src tests)
 	target_link_libraries(handtrack_tests PRIVATE handtrack GTest::gtest GTest::gtest_main)
+	set(HANDTRACK_TEST_TOOL "$<TARGET_FILE:handtrack-tool>")
+	set(HANDTRACK_TEST_DAEMON "$<TARGET_FILE:handtrackd>")
+	set(HANDTRACK_EMULATED OFF)
+	if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR)
+		set(HANDTRACK_EMULATED ON)
+	endif()
+	if(HANDTRACK_EMULATED)
+		# Cross-built and run under qemu-user (toolchains/): the tests start the tools as
+		# child processes, which the host cannot run without binfmt_misc, so they start
+		# host scripts that run them under the same emulator.
+		list(JOIN CMAKE_CROSSCOMPILING_EMULATOR "\" \"" emulator)
+		foreach(tool handtrack-tool handtrackd)
+			file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/emulated/$<TARGET_FILE_NAME:${tool}>"
+				CONTENT "#!/bin/sh\nexec \"${emulator}\" \"$<TARGET_FILE:${tool}>\" \"$@\"\n"
+				FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ
+				GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+		endforeach()
+		set(HANDTRACK_TEST_TOOL "${CMAKE_BINARY_DIR}/emulated/$<TARGET_FILE_NAME:handtrack-tool>")
+		set(HANDTRACK_TEST_DAEMON "${CMAKE_BINARY_DIR}/emulated/$<TARGET_FILE_NAME:handtrackd>")
+	endif()
 	target_compile_definitions(handtrack_tests PRIVATE
 		HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-		HANDTRACK_TOOL="$<TARGET_FILE:handtrack-tool>"
-		HANDTRACKD="$<TARGET_FILE:handtrackd>")
+		HANDTRACK_TOOL="${HANDTRACK_TEST_TOOL}"
+		HANDTRACKD="${HANDTRACK_TEST_DAEMON}")
 	add_dependencies(handtrack_tests handtrack-tool handtrackd)
 	include(GoogleTest)
-	gtest_discover_tests(handtrack_tests DISCOVERY_TIMEOUT 60)
+	option(HANDTRACK_TEST_SHARDS
+		"Emulated: one ctest test per shard of a suite (toolchains/gtest-shards.cmake)" ON)
+	if(HANDTRACK_EMULATED AND HANDTRACK_TEST_SHARDS)
+		# HANDTRACK_EMULATED=1 lets tests on large data take less of it (never weaker
+		# assertions); one process per test would spend most of the run loading libraries.
+		file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/handtrack_tests_shards.cmake" CONTENT
+"set(HANDTRACK_TEST_EXECUTABLE [==[$<TARGET_FILE:handtrack_tests>]==])
+set(HANDTRACK_TEST_EMULATOR [==[${CMAKE_CROSSCOMPILING_EMULATOR}]==])
+set(HANDTRACK_TEST_WORKING_DIRECTORY [==[${CMAKE_BINARY_DIR}]==])
+set(HANDTRACK_TEST_ENVIRONMENT HANDTRACK_EMULATED=1)
+set(HANDTRACK_TESTS_PER_SHARD 8)
+include([==[${CMAKE_SOURCE_DIR}/toolchains/gtest-shards.cmake]==])
+")
+		set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
+			"${CMAKE_BINARY_DIR}/handtrack_tests_shards.cmake")
+	elseif(HANDTRACK_EMULATED)
+		gtest_discover_tests(handtrack_tests DISCOVERY_TIMEOUT 60
+			PROPERTIES ENVIRONMENT HANDTRACK_EMULATED=1)
+	else()
+		gtest_discover_tests(handtrack_tests DISCOVERY_TIMEOUT 60)
+	endif()
 endif()
 
 # Heap allocations per frame (replaces malloc and friends, so it is its own program).

@@ -95,7 +95,7 @@ public:
 	// Waits until the socket accepts a connection (the daemon is serving).
 	bool wait_ready(std::chrono::milliseconds timeout = 20s)
 	{
-		const auto deadline = std::chrono::steady_clock::now() + timeout;
+		const auto deadline = std::chrono::steady_clock::now() + emulation_scaled(timeout);
 		while (std::chrono::steady_clock::now() < deadline) {
 			if (exited())
 				return false;
@@ -119,7 +119,7 @@ public:
 	// The exit code, or -1 if it did not exit in time, or 128 + signal.
 	int wait(std::chrono::milliseconds timeout = 60s)
 	{
-		const auto deadline = std::chrono::steady_clock::now() + timeout;
+		const auto deadline = std::chrono::steady_clock::now() + emulation_scaled(timeout);
 		while (!exited() && std::chrono::steady_clock::now() < deadline)
 			std::this_thread::sleep_for(2ms);
 		if (!status_)
@@ -160,28 +160,24 @@ public:
 
 	bool send(const std::string &request) { return send_all(fd_.get(), request + "\n"); }
 
-	// The next line, or nullopt on timeout or close.
+	// The next line, or nullopt on timeout or close. (Every wait here is stretched under
+	// emulation, test_data.hpp.)
 	std::optional<std::string> line(std::chrono::milliseconds timeout = 20s)
 	{
-		std::string text;
-		if (reader_.next(text, timeout) != LineReader::Status::Line)
-			return std::nullopt;
-		return text;
+		return line_within(emulation_scaled(timeout));
 	}
 	std::optional<json> message(std::chrono::milliseconds timeout = 20s)
 	{
-		auto text = line(timeout);
-		if (!text)
-			return std::nullopt;
-		return json::parse(*text, nullptr, false);
+		return parsed(line(timeout));
 	}
 	// The next message of this class, skipping others (HANDS while watching).
 	std::optional<json> next_of(const std::string &cls, std::chrono::milliseconds timeout = 20s)
 	{
-		const auto deadline = std::chrono::steady_clock::now() + timeout;
+		const auto deadline = std::chrono::steady_clock::now() + emulation_scaled(timeout);
 		while (std::chrono::steady_clock::now() < deadline) {
-			auto m = message(std::chrono::duration_cast<std::chrono::milliseconds>(
-				deadline - std::chrono::steady_clock::now()));
+			auto m = parsed(
+				line_within(std::chrono::duration_cast<std::chrono::milliseconds>(
+					deadline - std::chrono::steady_clock::now())));
 			if (!m)
 				return std::nullopt;
 			if (m->value("class", "") == cls)
@@ -193,7 +189,7 @@ public:
 	std::vector<std::string> rest(std::chrono::milliseconds timeout = 120s)
 	{
 		std::vector<std::string> lines;
-		const auto deadline = std::chrono::steady_clock::now() + timeout;
+		const auto deadline = std::chrono::steady_clock::now() + emulation_scaled(timeout);
 		std::string text;
 		while (std::chrono::steady_clock::now() < deadline) {
 			const auto status = reader_.next(
@@ -207,6 +203,20 @@ public:
 	}
 
 private:
+	std::optional<std::string> line_within(std::chrono::milliseconds timeout)
+	{
+		std::string text;
+		if (reader_.next(text, timeout) != LineReader::Status::Line)
+			return std::nullopt;
+		return text;
+	}
+	static std::optional<json> parsed(const std::optional<std::string> &text)
+	{
+		if (!text)
+			return std::nullopt;
+		return json::parse(*text, nullptr, false);
+	}
+
 	std::string error_;
 	UniqueFd fd_;
 	LineReader reader_;

@@ -225,6 +225,11 @@ TEST(LbpIsa, AvailabilityMatchesThisBuild)
 #elif defined(__aarch64__)
 	EXPECT_TRUE(handtrack::isa_available(Isa::Neon));
 	EXPECT_EQ(handtrack::best_isa(), Isa::Neon);
+#elif defined(__arm__) && (defined(__ARM_NEON) || defined(__ARM_NEON__))
+	// 32-bit ARM built for a NEON CPU (the armhf toolchain's CPU flags): the kernels are
+	// there and the CPU must report NEON, so that the NEON tests below run, not skip.
+	EXPECT_TRUE(handtrack::isa_available(Isa::Neon));
+	EXPECT_EQ(handtrack::best_isa(), Isa::Neon);
 #endif
 	std::string available;
 	for (Isa isa : {Isa::Scalar, Isa::Sse2, Isa::Avx2, Isa::Neon})

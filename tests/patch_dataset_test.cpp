@@ -25,6 +25,7 @@ using namespace handtrack;
 namespace fs = std::filesystem;
 
 using handtrack::test::data_dir;
+using handtrack::test::emulated;
 using handtrack::test::TempDir;
 
 namespace
@@ -164,6 +165,10 @@ protected:
 		data_ = data_dir();
 		if (!fs::is_directory(data_ / "hands") || !fs::is_directory(data_ / "negatives"))
 			return;
+		// Under emulation the build alone (every image decoded, the face cascade on each)
+		// would take about half an hour, and every count below is one of the whole data.
+		if (emulated())
+			return;
 		const auto start = std::chrono::steady_clock::now();
 		set_.emplace();
 		built_ = build_patch_set(data_, *set_, &error_,
@@ -179,6 +184,8 @@ protected:
 	}
 	void SetUp() override
 	{
+		if (!set_ && emulated())
+			GTEST_SKIP() << "under emulation: the whole data set takes too long";
 		if (!set_)
 			GTEST_SKIP() << "shared data not found at " << data_
 				     << " (needs hands/ and negatives/); set HANDTRACK_DATA";

@@ -24,6 +24,21 @@ inline std::filesystem::path data_dir()
 	return std::filesystem::path(HANDTRACK_SOURCE_DIR) / "../shared/data";
 }
 
+// True when the tests run under emulation (qemu-user: CMakeLists.txt sets HANDTRACK_EMULATED=1
+// for cross builds), where everything takes 5 to 70 times longer: tests on large data may
+// take less of it there, and waits for a process may be longer, but no assertion changes.
+inline bool emulated()
+{
+	const char *env = std::getenv("HANDTRACK_EMULATED");
+	return env != nullptr && *env != '\0' && std::string(env) != "0";
+}
+
+// A wait's limit, stretched under emulation.
+template <class Duration> Duration emulation_scaled(Duration d)
+{
+	return emulated() ? d * 10 : d;
+}
+
 inline cv::Mat skin_mask_by_hue(const cv::Mat &bgr)
 {
 	cv::Mat hsv, mask;
