@@ -58,6 +58,10 @@ public:
 	}
 
 	std::int64_t frames() const { return frames_.load(std::memory_order_relaxed); }
+	// After SIGINT/SIGTERM: the frame being tracked is finished and published, the frames still
+	// waiting in the ring are not. They are stale by then, and tracking them would hold up
+	// the exit by a ring's worth of frames (over a second on a slow board or build).
+	void stop_after_this_frame() { stop_now_.store(true, std::memory_order_relaxed); }
 	// Grows on every turn of the loop (a frame, or a wait of at most 20 ms for one): a
 	// tracker stuck inside a stage stops it, which the systemd watchdog is fed from.
 	std::uint64_t heartbeat() const { return heartbeat_.load(std::memory_order_relaxed); }
@@ -80,6 +84,8 @@ private:
 		for (;;) {
 			heartbeat_.fetch_add(1, std::memory_order_relaxed);
 			announce_source_changes();
+			if (stop_now_.load(std::memory_order_relaxed))
+				break;
 			const FrameRing::Slot *slot = ring_.begin_read();
 			if (slot == nullptr) {
 				// Checked before the wait: a frame published just before capture
@@ -154,6 +160,7 @@ private:
 	std::thread thread_;
 	std::atomic<std::int64_t> frames_{0};
 	std::atomic<std::uint64_t> heartbeat_{0};
+	std::atomic<bool> stop_now_{false};
 	std::atomic<double> fps_{0.0};
 	std::array<std::int64_t, 30> times_{};
 	std::size_t count_ = 0;
@@ -295,6 +302,7 @@ int run_daemon(const DaemonOptions &options)
 		}
 		signalled = true;
 		capture.request_stop();
+		tracking.stop_after_this_frame();
 	};
 	hooks.status = status;
 	// systemd: READY once clients can connect and capture is under way; the watchdog is fed at
@@ -322,18 +330,21 @@ int run_daemon(const DaemonOptions &options)
 	capture.join();
 	tracking.join();
 	const std::string capture_error = capture.error();
-	std::fprintf(stderr,
-		     "handtrackd: %lld frames captured, %lld tracked (%.1f fps from the first "
-		     "report to the last), %lld dropped, %lld bad, %lld slow clients dropped, "
-		     "%lld lost by the camera, %lld corrupt, source lost %lld time(s)\n",
-		     static_cast<long long>(capture.captured()),
-		     static_cast<long long>(tracking.frames()), tracking.fps_overall(),
-		     static_cast<long long>(ring.dropped()),
-		     static_cast<long long>(capture.bad_frames()),
-		     static_cast<long long>(publisher->slow_clients_dropped()),
-		     static_cast<long long>(capture.source_counters().camera_dropped),
-		     static_cast<long long>(capture.source_counters().corrupt),
-		     static_cast<long long>(capture.source_state().losses));
+	std::fprintf(
+		stderr,
+		"handtrackd: %lld frames captured, %lld tracked (%.1f fps from the first "
+		"report to the last), %lld dropped, %lld bad, %lld slow clients dropped, "
+		"%lld lost by the camera, %lld corrupt, source lost %lld time(s), %lld left "
+		"untracked at the signal\n",
+		static_cast<long long>(capture.captured()),
+		static_cast<long long>(tracking.frames()), tracking.fps_overall(),
+		static_cast<long long>(ring.dropped()),
+		static_cast<long long>(capture.bad_frames()),
+		static_cast<long long>(publisher->slow_clients_dropped()),
+		static_cast<long long>(capture.source_counters().camera_dropped),
+		static_cast<long long>(capture.source_counters().corrupt),
+		static_cast<long long>(capture.source_state().losses),
+		static_cast<long long>(capture.captured() - tracking.frames() - ring.dropped()));
 	publisher.reset(); // closes the clients and removes the socket file
 	if (!capture_error.empty()) {
 		std::fprintf(stderr, "handtrackd: %s\n", capture_error.c_str());
