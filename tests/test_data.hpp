@@ -24,9 +24,10 @@ inline std::filesystem::path data_dir()
 	return std::filesystem::path(HANDTRACK_SOURCE_DIR) / "../shared/data";
 }
 
-// True when the tests run under emulation (qemu-user: CMakeLists.txt sets HANDTRACK_EMULATED=1
-// for cross builds), where everything takes 5 to 70 times longer: tests on large data may
-// take less of it there, and waits for a process may be longer, but no assertion changes.
+// True when the tests run slowed down: under emulation (qemu-user: CMakeLists.txt sets
+// HANDTRACK_EMULATED=1 for cross builds) or ThreadSanitizer (scripts/tsan sets it), where
+// everything takes 5 to 70 times longer: tests on large data may take less of it there, and
+// waits for a process may be longer, but no assertion changes.
 inline bool emulated()
 {
 	const char *env = std::getenv("HANDTRACK_EMULATED");
