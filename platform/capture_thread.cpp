@@ -81,10 +81,7 @@ SourceCounters CaptureThread::source_counters() const
 {
 	std::lock_guard<std::mutex> lock(mutex_);
 	SourceCounters c = source_ ? source_->counters() : SourceCounters{};
-	c.camera_dropped += closed_counts_.camera_dropped;
-	c.corrupt += closed_counts_.corrupt;
-	c.host_timestamps += closed_counts_.host_timestamps;
-	return c;
+	return c += closed_counts_;
 }
 
 void CaptureThread::set_live(bool live, const std::string &reason)
@@ -106,12 +103,8 @@ void CaptureThread::set_live(bool live, const std::string &reason)
 void CaptureThread::swap_source(std::unique_ptr<FrameSource> source)
 {
 	std::lock_guard<std::mutex> lock(mutex_);
-	if (source_) {
-		const SourceCounters c = source_->counters();
-		closed_counts_.camera_dropped += c.camera_dropped;
-		closed_counts_.corrupt += c.corrupt;
-		closed_counts_.host_timestamps += c.host_timestamps;
-	}
+	if (source_)
+		closed_counts_ += source_->counters();
 	source_ = std::move(source);
 	if (stop_ && source_)
 		source_->interrupt();

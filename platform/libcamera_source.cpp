@@ -231,7 +231,7 @@ public:
 			requeue(request);
 			if (ok)
 				return true;
-			corrupt_.fetch_add(1, std::memory_order_relaxed);
+			counts_.corrupt.fetch_add(1, std::memory_order_relaxed);
 		}
 	}
 
@@ -246,14 +246,7 @@ public:
 		}
 		wake_.notify_all();
 	}
-	SourceCounters counters() const override
-	{
-		SourceCounters c;
-		c.camera_dropped = camera_dropped_.load(std::memory_order_relaxed);
-		c.corrupt = corrupt_.load(std::memory_order_relaxed);
-		c.host_timestamps = host_timestamps_.load(std::memory_order_relaxed);
-		return c;
-	}
+	SourceCounters counters() const override { return counts_.snapshot(); }
 	std::string describe() const override
 	{
 		return "libcamera:" + id_ + " (" + fourcc_to_string(fourcc_) + ", " +
@@ -317,8 +310,8 @@ private:
 		// also as a gap before the next good one.
 		const unsigned sequence = buffer->metadata().sequence;
 		if (have_sequence_ && sequence > last_sequence_ + 1)
-			camera_dropped_.fetch_add(sequence - last_sequence_ - 1,
-						  std::memory_order_relaxed);
+			counts_.camera_dropped.fetch_add(sequence - last_sequence_ - 1,
+							 std::memory_order_relaxed);
 		have_sequence_ = true;
 		last_sequence_ = sequence;
 		const auto it = mapped_.find(buffer);
@@ -341,7 +334,7 @@ private:
 					std::chrono::steady_clock::now().time_since_epoch())
 					.count();
 		if (t <= 0)
-			host_timestamps_.fetch_add(1, std::memory_order_relaxed);
+			counts_.host_timestamps.fetch_add(1, std::memory_order_relaxed);
 		info.sequence = sequence;
 		info.truth.reset();
 		return true;
@@ -425,7 +418,7 @@ private:
 	std::string reason_;
 	bool have_sequence_ = false;
 	unsigned last_sequence_ = 0;
-	std::atomic<std::int64_t> camera_dropped_{0}, corrupt_{0}, host_timestamps_{0};
+	SharedSourceCounters counts_;
 };
 
 } // namespace

@@ -92,14 +92,7 @@ public:
 	bool lost() const override { return lost_; }
 	std::string lost_reason() const override { return reason_; }
 	void interrupt() override { camera_.interrupt(); }
-	SourceCounters counters() const override
-	{
-		SourceCounters c;
-		c.camera_dropped = camera_dropped_.load(std::memory_order_relaxed);
-		c.corrupt = corrupt_.load(std::memory_order_relaxed);
-		c.host_timestamps = host_timestamps_.load(std::memory_order_relaxed);
-		return c;
-	}
+	SourceCounters counters() const override { return counts_.snapshot(); }
 	std::string describe() const override
 	{
 		const V4l2DeviceInfo &d = camera_.device();
@@ -114,10 +107,10 @@ public:
 private:
 	void publish_counters(int unconverted, int untimed)
 	{
-		corrupt_.store(camera_.corrupt() + (unconverted_ += unconverted),
-			       std::memory_order_relaxed);
-		camera_dropped_.store(camera_.camera_dropped(), std::memory_order_relaxed);
-		host_timestamps_.fetch_add(untimed, std::memory_order_relaxed);
+		counts_.corrupt.store(camera_.corrupt() + (unconverted_ += unconverted),
+				      std::memory_order_relaxed);
+		counts_.camera_dropped.store(camera_.camera_dropped(), std::memory_order_relaxed);
+		counts_.host_timestamps.fetch_add(untimed, std::memory_order_relaxed);
 	}
 
 	V4l2Camera camera_;
@@ -127,7 +120,7 @@ private:
 	bool lost_ = false;
 	std::string reason_;
 	std::int64_t unconverted_ = 0;
-	std::atomic<std::int64_t> camera_dropped_{0}, corrupt_{0}, host_timestamps_{0};
+	SharedSourceCounters counts_;
 };
 
 } // namespace

@@ -137,15 +137,33 @@ TEST_F(DaemonTest, TheSocketIsForItsOwnerAndGroupOnly)
 		EXPECT_EQ(st.st_mode & 07777, 0660u) << std::oct << (st.st_mode & 07777);
 		EXPECT_EQ(st.st_gid, ::getegid());
 	}
-	// A group by name: one this process is in, so the daemon may give it the socket.
-	const struct group *own = ::getgrgid(::getegid());
-	ASSERT_NE(own, nullptr);
+	// A group by name, other than the daemon's own so that the chown shows: root may give the
+	// socket to any group, anyone else to a group they are in.
+	gid_t other = ::getegid();
+	if (::geteuid() == 0) {
+		for (const char *name : {"video", "daemon", "users", "nogroup"})
+			if (const struct group *g = ::getgrnam(name);
+			    g && g->gr_gid != ::getegid()) {
+				other = g->gr_gid;
+				break;
+			}
+	} else {
+		gid_t groups[64];
+		const int n = ::getgroups(64, groups);
+		for (int i = 0; i < n; ++i)
+			if (groups[i] != ::getegid())
+				other = groups[i];
+	}
+	if (other == ::getegid())
+		GTEST_SKIP() << "no group other than the daemon's own to give the socket to";
+	const struct group *named = ::getgrgid(other);
+	ASSERT_NE(named, nullptr);
 	auto d = start({"--source", "synthetic:basic", "--wait-clients", "1", "--socket-group",
-			own->gr_name});
+			named->gr_name});
 	struct stat st;
 	ASSERT_EQ(::stat(socket_.c_str(), &st), 0);
 	EXPECT_EQ(st.st_mode & 07777, 0660u);
-	EXPECT_EQ(st.st_gid, own->gr_gid);
+	EXPECT_EQ(st.st_gid, other);
 	Client c(socket_);
 	EXPECT_TRUE(c.connected()) << c.error();
 }

@@ -9,6 +9,7 @@
 // of frame k has arrived, so a slow (emulated) tracker never drops a frame and the reports
 // match the clip's frames one to one, as a `file:` run of the same clip does.
 #include "unix_socket.hpp"
+#include "v4l2_camera.hpp"
 
 #include <CLI/CLI.hpp>
 #include <linux/videodev2.h>
@@ -67,12 +68,6 @@ int xioctl(int fd, unsigned long request, void *arg)
 		r = ::ioctl(fd, request, arg);
 	while (r < 0 && errno == EINTR);
 	return r;
-}
-
-std::string fourcc_text(std::uint32_t f)
-{
-	return {char(f & 0xff), char((f >> 8) & 0xff), char((f >> 16) & 0xff),
-		char((f >> 24) & 0xff)};
 }
 
 // BT.601 with video range, the inverse of what readers (OpenCV's COLOR_YUV2BGR_YUYV, most
@@ -201,17 +196,17 @@ public:
 		f.fmt.pix.sizeimage = f.fmt.pix.bytesperline * f.fmt.pix.height;
 		f.fmt.pix.colorspace = V4L2_COLORSPACE_SRGB;
 		if (xioctl(fd_, VIDIOC_S_FMT, &f) < 0)
-			fail(path_ + ": VIDIOC_S_FMT " + fourcc_text(fourcc_) + " " +
+			fail(path_ + ": VIDIOC_S_FMT " + fourcc_to_string(fourcc_) + " " +
 			     std::to_string(size.width) + "x" + std::to_string(size.height) + ": " +
 			     errno_text());
 		// A driver may adjust what it cannot do; feeding it anyway would shear every frame.
 		if (f.fmt.pix.width != std::uint32_t(size.width) ||
 		    f.fmt.pix.height != std::uint32_t(size.height) ||
 		    f.fmt.pix.pixelformat != fourcc_)
-			fail(path_ + ": the device set " + fourcc_text(f.fmt.pix.pixelformat) +
+			fail(path_ + ": the device set " + fourcc_to_string(f.fmt.pix.pixelformat) +
 			     " " + std::to_string(f.fmt.pix.width) + "x" +
 			     std::to_string(f.fmt.pix.height) + " instead of " +
-			     fourcc_text(fourcc_) + " " + std::to_string(size.width) + "x" +
+			     fourcc_to_string(fourcc_) + " " + std::to_string(size.width) + "x" +
 			     std::to_string(size.height));
 		frame_bytes_ = std::size_t(f.fmt.pix.width) * std::size_t(f.fmt.pix.height) * bpp;
 		// v4l2loopback (0.12) counts a producer as gone at close only if it streamed; a

@@ -9,6 +9,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -30,6 +31,28 @@ struct SourceCounters {
 	std::int64_t camera_dropped = 0;  // frames the device numbered but never delivered
 	std::int64_t corrupt = 0;         // frames flagged bad or that did not convert, skipped
 	std::int64_t host_timestamps = 0; // frames the device gave no timestamp for
+
+	SourceCounters &operator+=(const SourceCounters &o)
+	{
+		camera_dropped += o.camera_dropped;
+		corrupt += o.corrupt;
+		host_timestamps += o.host_timestamps;
+		return *this;
+	}
+};
+
+// The same counters kept by a camera's capture thread and read by others (STATUS).
+struct SharedSourceCounters {
+	std::atomic<std::int64_t> camera_dropped{0}, corrupt{0}, host_timestamps{0};
+
+	SourceCounters snapshot() const
+	{
+		SourceCounters c;
+		c.camera_dropped = camera_dropped.load(std::memory_order_relaxed);
+		c.corrupt = corrupt.load(std::memory_order_relaxed);
+		c.host_timestamps = host_timestamps.load(std::memory_order_relaxed);
+		return c;
+	}
 };
 
 // What the profile or the daemon would like from a camera; a URI's own options win.
