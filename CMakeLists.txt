@@ -14,6 +14,7 @@ option(HANDTRACK_SANITIZE "Build everything with AddressSanitizer and UBSan (scr
 option(HANDTRACK_FUZZ "Build the libFuzzer targets in fuzz/ (clang; implies HANDTRACK_SANITIZE)"
 	OFF)
 
+include(GNUInstallDirs)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
@@ -29,6 +30,10 @@ find_path(TOMLPLUSPLUS_INCLUDE_DIR toml++/toml.h REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+# The overlay's PNG files (platform/image_encoder.cpp): libpng directly, not OpenCV's imgcodecs,
+# which would map its codec libraries into the daemon.
+# (png.h is on the compiler's own search path, in Debian's /usr/include, native or sysroot.)
+find_library(HANDTRACK_PNG_LIBRARY NAMES png16 png REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
@@ -58,11 +63,14 @@ if(HANDTRACK_SANITIZE)
 endif()
 
 file(GLOB HANDTRACK_SOURCES CONFIGURE_DEPENDS src/*.cpp platform/*.cpp)
+# The file: source's plugin entry and handtrackd's loader of it (below) are not library code.
+list(REMOVE_ITEM HANDTRACK_SOURCES "${CMAKE_SOURCE_DIR}/src/file_source_plugin.cpp"
+	"${CMAKE_SOURCE_DIR}/platform/file_source_loader.cpp")
 add_library(handtrack STATIC ${HANDTRACK_SOURCES})
 target_include_directories(handtrack PUBLIC include PRIVATE src platform
 	${TOMLPLUSPLUS_INCLUDE_DIR})
 target_link_libraries(handtrack PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json
-	Threads::Threads PRIVATE PkgConfig::LIBCAMERA PkgConfig::TURBOJPEG)
+	Threads::Threads PRIVATE PkgConfig::LIBCAMERA PkgConfig::TURBOJPEG ${HANDTRACK_PNG_LIBRARY})
 target_compile_definitions(handtrack PUBLIC HANDTRACK_VERSION="${PROJECT_VERSION}"
 	HANDTRACK_DEFAULT_MODEL="${CMAKE_SOURCE_DIR}/models/hand_detector.yml.gz"
 	HANDTRACK_DEFAULT_PROFILES="${CMAKE_SOURCE_DIR}/profiles/profiles.json")
@@ -101,9 +109,27 @@ set_target_properties(handtrack-tool PROPERTIES OUTPUT_NAME handtrack)
 target_include_directories(handtrack-tool PRIVATE platform)
 target_link_libraries(handtrack-tool PRIVATE handtrack CLI11::CLI11)
 
-add_executable(handtrackd tools/handtrackd.cpp)
+# handtrackd reads file: sources through a plugin (include/handtrack/file_source.hpp): OpenCV's
+# videoio and imgcodecs, with the codec libraries they pull in, would make up half of its
+# resident memory. platform/file_source_loader.cpp defines open_file_source in the executable,
+# so src/file_source.cpp is never taken from the library; --as-needed then leaves videoio and
+# imgcodecs out of its NEEDED list (DaemonTest.MapsNoVideoCodecLibraries checks the maps).
+# The plugin sits at the same path relative to the binary in the build and installed trees.
+file(RELATIVE_PATH HANDTRACK_PLUGIN_DIR "/prefix/${CMAKE_INSTALL_BINDIR}"
+	"/prefix/${CMAKE_INSTALL_LIBDIR}/handtrack")
+add_executable(handtrackd tools/handtrackd.cpp platform/file_source_loader.cpp)
 target_include_directories(handtrackd PRIVATE platform)
-target_link_libraries(handtrackd PRIVATE handtrack CLI11::CLI11)
+target_link_libraries(handtrackd PRIVATE handtrack CLI11::CLI11 ${CMAKE_DL_LIBS})
+target_link_options(handtrackd PRIVATE LINKER:--as-needed)
+target_compile_definitions(handtrackd PRIVATE HANDTRACK_PLUGIN_DIR="${HANDTRACK_PLUGIN_DIR}")
+add_library(handtrack_file_source MODULE src/file_source.cpp src/file_source_plugin.cpp)
+target_include_directories(handtrack_file_source PRIVATE include)
+target_link_libraries(handtrack_file_source PRIVATE opencv_videoio opencv_core)
+cmake_path(ABSOLUTE_PATH HANDTRACK_PLUGIN_DIR BASE_DIRECTORY "${CMAKE_BINARY_DIR}/bin"
+	NORMALIZE OUTPUT_VARIABLE HANDTRACK_PLUGIN_BUILD_DIR)
+set_target_properties(handtrack_file_source PROPERTIES PREFIX "" OUTPUT_NAME file_source
+	CXX_VISIBILITY_PRESET hidden LIBRARY_OUTPUT_DIRECTORY "${HANDTRACK_PLUGIN_BUILD_DIR}")
+add_dependencies(handtrackd handtrack_file_source)
 
 # The V4L2 test producer (scripts/vm-test): writes a clip's frames into a v4l2loopback device,
 # in lockstep with handtrackd's reports. A test tool, not part of the daemon.
@@ -216,8 +242,8 @@ endif()
 
 # Installation: the daemon and the tool, and what they load at run time beside them
 # (src/data_files.cpp finds PREFIX/share/handtrack from PREFIX/bin).
-include(GNUInstallDirs)
 install(TARGETS handtrackd handtrack-tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS handtrack_file_source LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/handtrack)
 install(FILES models/hand_detector.yml.gz DESTINATION ${CMAKE_INSTALL_DATADIR}/handtrack/models)
 install(FILES profiles/profiles.json DESTINATION ${CMAKE_INSTALL_DATADIR}/handtrack/profiles)
 install(FILES docs/PROTOCOL.md docs/protocol.schema.json examples/client.py

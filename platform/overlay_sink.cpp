@@ -1,8 +1,7 @@
 #include "overlay_sink.hpp"
 
+#include "image_encoder.hpp"
 #include "mjpeg_server.hpp"
-
-#include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 #include <cctype>
@@ -87,10 +86,8 @@ public:
 		const std::string part = directory_ + "/." + name + ".part";
 		std::string error;
 		// Level 1: a third of the default level's time for a file a quarter larger.
-		if (!cv::imencode(".png", image, buffer_, {cv::IMWRITE_PNG_COMPRESSION, 1}))
-			error = "cannot encode PNG";
-		else if (write_file(part, buffer_, &error) &&
-			 ::rename(part.c_str(), path.c_str()) != 0) {
+		if (encode_png(image, 1, buffer_, &error) && write_file(part, buffer_, &error) &&
+		    ::rename(part.c_str(), path.c_str()) != 0) {
 			error = std::strerror(errno);
 			::unlink(part.c_str());
 		}
@@ -151,8 +148,12 @@ public:
 	{
 		// A fresh buffer per image: viewers may still be sending the previous ones.
 		auto jpeg = std::make_shared<std::vector<unsigned char>>();
-		if (cv::imencode(".jpg", image, *jpeg, {cv::IMWRITE_JPEG_QUALITY, quality_}))
+		std::string error;
+		if (encoder_.encode(image, quality_, *jpeg, &error))
 			server_->publish(std::move(jpeg));
+		else if (failed_++ == 0)
+			std::fprintf(stderr, "handtrackd: --overlay %s: %s\n", url_.c_str(),
+				     error.c_str());
 	}
 
 	std::string describe() const override
@@ -171,6 +172,8 @@ private:
 	std::unique_ptr<MjpegServer> server_;
 	std::string url_;
 	int quality_;
+	JpegEncoder encoder_; // the overlay thread's
+	std::int64_t failed_ = 0;
 };
 
 } // namespace

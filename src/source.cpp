@@ -1,15 +1,14 @@
 #include "handtrack/source.hpp"
 
+#include "handtrack/file_source.hpp"
 #include "handtrack/recording.hpp"
 
 #include "libcamera_source.hpp"
 #include "v4l2_source.hpp"
 
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 
 #include <chrono>
-#include <filesystem>
 
 namespace handtrack
 {
@@ -23,53 +22,6 @@ std::int64_t steady_now_ns()
 		       std::chrono::steady_clock::now().time_since_epoch())
 		.count();
 }
-
-class FileSource : public FrameSource
-{
-public:
-	bool open(const std::string &path, std::string *error)
-	{
-		path_ = path;
-		if (!std::filesystem::exists(path)) {
-			if (error)
-				*error = "file source: no such file '" + path + "'";
-			return false;
-		}
-		if (!cap_.open(path) || !cap_.isOpened()) {
-			if (error)
-				*error = "file source: OpenCV cannot decode '" + path + "'";
-			return false;
-		}
-		fps_ = cap_.get(cv::CAP_PROP_FPS);
-		if (!(fps_ > 0.0))
-			fps_ = 30.0;
-		size_ = {int(cap_.get(cv::CAP_PROP_FRAME_WIDTH)),
-			 int(cap_.get(cv::CAP_PROP_FRAME_HEIGHT))};
-		count_ = long(cap_.get(cv::CAP_PROP_FRAME_COUNT));
-		return true;
-	}
-	bool read(cv::Mat &bgr, FrameInfo &info) override
-	{
-		if (!cap_.read(bgr) || bgr.empty())
-			return false;
-		info.sequence = seq_++;
-		info.timestamp_ns = steady_now_ns();
-		info.truth.reset();
-		return true;
-	}
-	std::string describe() const override { return "file:" + path_; }
-	double fps() const override { return fps_; }
-	cv::Size size() const override { return size_; }
-	long frame_count() const override { return count_ > 0 ? count_ : -1; }
-
-private:
-	std::string path_;
-	cv::VideoCapture cap_;
-	double fps_ = 30.0;
-	cv::Size size_;
-	long count_ = -1;
-	std::int64_t seq_ = 0;
-};
 
 class SyntheticSource : public FrameSource
 {
@@ -158,12 +110,8 @@ std::unique_ptr<FrameSource> open_source(std::string_view uri, std::string *erro
 	const auto colon = uri.find(':');
 	const std::string_view scheme = uri.substr(0, colon);
 	const std::string_view rest = colon == std::string_view::npos ? "" : uri.substr(colon + 1);
-	if (scheme == "file") {
-		auto s = std::make_unique<FileSource>();
-		if (!s->open(std::string(rest), error))
-			return nullptr;
-		return s;
-	}
+	if (scheme == "file")
+		return open_file_source(std::string(rest), error);
 	if (scheme == "synthetic") {
 		const std::string_view scene = rest.empty() ? std::string_view("basic") : rest;
 		if (!SyntheticScene::exists(scene, error))

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -172,6 +173,56 @@ TEST_F(DaemonTest, OpensNoNetworkSocket)
 	}
 	ASSERT_GE(sockets, 2);
 	EXPECT_EQ(ip_sockets_of(d->pid()), std::vector<std::string>{});
+}
+
+// The files a process has mapped (libraries, plugins), from /proc/PID/maps.
+std::vector<std::string> mapped_files(pid_t pid)
+{
+	std::ifstream maps("/proc/" + std::to_string(pid) + "/maps");
+	std::vector<std::string> files;
+	for (std::string line; std::getline(maps, line);) {
+		const std::size_t slash = line.find('/');
+		if (slash != std::string::npos)
+			files.push_back(line.substr(slash));
+	}
+	return files;
+}
+
+bool maps_any(const std::vector<std::string> &files, const std::string &part)
+{
+	return std::any_of(files.begin(), files.end(),
+			   [&](const std::string &f) { return f.find(part) != std::string::npos; });
+}
+
+TEST_F(DaemonTest, MapsNoVideoCodecLibrariesUnlessItReadsAFile)
+{
+	// OpenCV's videoio and imgcodecs, with GDAL, GDCM, FFmpeg and the rest behind them, were
+	// half of the daemon's resident memory: it encodes its overlay without them and loads
+	// them, through its file-source plugin, only for a file: source.
+	const std::string overlay = dir_.path() + "/overlay";
+	ASSERT_TRUE(fs::create_directory(overlay));
+	{
+		auto d = start({"--source", "synthetic:basic", "--loop", "--overlay", overlay});
+		auto c = connect();
+		ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+		for (int i = 0; i < 3; ++i)
+			ASSERT_TRUE(c->next_of("HANDS")) << d->log();
+		const std::vector<std::string> files = mapped_files(d->pid());
+		ASSERT_TRUE(maps_any(files, "libopencv_core")) << "the maps were not read";
+		for (const char *library : {"libopencv_videoio", "libopencv_imgcodecs", "libgdal",
+					    "libavcodec", "file_source.so"})
+			EXPECT_FALSE(maps_any(files, library)) << library;
+	}
+	const fs::path clip = data_dir() / "eval/clips/slp_soup.mp4";
+	if (!fs::exists(clip))
+		GTEST_SKIP() << "real clip absent: " << clip << " (set HANDTRACK_DATA)";
+	auto d = start({"--source", "file:" + clip.string(), "--wait-clients", "1"});
+	auto c = connect();
+	ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+	ASSERT_TRUE(c->next_of("HANDS")) << d->log();
+	const std::vector<std::string> files = mapped_files(d->pid());
+	EXPECT_TRUE(maps_any(files, "file_source.so"));
+	EXPECT_TRUE(maps_any(files, "libopencv_videoio"));
 }
 
 TEST_F(DaemonTest, TheOverlayStreamIsItsOnlyNetworkSocketAndOnLoopback)

@@ -22,7 +22,8 @@ for f in ./usr/bin/handtrackd ./usr/bin/handtrack \
 	./usr/share/handtrack/profiles/profiles.json \
 	./usr/share/doc/handtrack/PROTOCOL.md ./usr/share/doc/handtrack/protocol.schema.json \
 	./usr/lib/systemd/system/handtrackd.service ./usr/lib/systemd/system/handtrackd.socket \
-	./usr/lib/sysusers.d/handtrack.conf ./etc/handtrack/handtrackd.toml; do
+	./usr/lib/sysusers.d/handtrack.conf ./etc/handtrack/handtrackd.toml \
+	./usr/lib/handtrack/file_source.so; do
 	grep -qx -- "$f" <<<"$contents" || fail "$f is not in the package"
 done
 # Nothing from the build or test tree: only the two programs are executables in it.
@@ -37,7 +38,8 @@ dpkg-deb -e "$deb" "$work/control"
 grep -qx /etc/handtrack/handtrackd.toml "$work/control/conffiles" ||
 	fail "/etc/handtrack/handtrackd.toml is not a conffile: $(cat "$work/control/conffiles" 2>&1)"
 depends=$(sed -n 's/^ Depends: //p' <<<"$info")
-for d in libopencv-core libopencv-objdetect libcamera libturbojpeg opencv-data libstdc++6; do
+for d in libopencv-core libopencv-objdetect libopencv-videoio libcamera libturbojpeg libpng16 \
+	opencv-data libstdc++6; do
 	grep -q "$d" <<<"$depends" || fail "Depends lacks $d: $depends"
 done
 
@@ -56,6 +58,12 @@ HANDTRACK_PROFILES='' "$work/root/usr/bin/handtrackd" --profile only-installed -
 	--frames 3 --fast --socket "$work/d.sock" >"$work/d.log" 2>&1 ||
 	{ cat "$work/d.log" >&2; fail "the unpacked handtrackd did not find its own profiles.json"; }
 grep -q "3 frames captured" "$work/d.log" || { cat "$work/d.log" >&2; fail "no frames"; }
+# The unpacked daemon finds its file-source plugin beside it: the plugin, not the loader, is what
+# says the file does not exist.
+"$work/root/usr/bin/handtrackd" --source "file:$work/no-such.mp4" --socket "$work/f.sock" \
+	>"$work/f.log" 2>&1 && fail "handtrackd started on a file that does not exist"
+grep -q "file source: no such file '$work/no-such.mp4'" "$work/f.log" ||
+	{ cat "$work/f.log" >&2; fail "the unpacked handtrackd did not load its file-source plugin"; }
 # The shipped config file is valid as the installed daemon reads it, and the unit uses it.
 "$work/root/usr/bin/handtrackd" --check-config "$work/root/etc/handtrack/handtrackd.toml" \
 	>"$work/check.log" 2>&1 || { cat "$work/check.log" >&2; fail "--check-config of the shipped file"; }
