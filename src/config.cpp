@@ -380,6 +380,7 @@ const std::vector<Field> &fields()
 		v.push_back(
 			make_field(bg, "detect_shadows", &Config::background, &B::detect_shadows));
 		v.push_back(make_field(bg, "update_every", &Config::background, &B::update_every));
+		v.push_back(make_field(bg, "downscale", &Config::background, &B::downscale));
 		v.push_back(
 			make_field(bg, "learning_rate", &Config::background, &B::learning_rate));
 		v.push_back(make_enum(bg, "require", &Config::background, &B::require,
@@ -578,6 +579,7 @@ std::vector<Range> ranges_of(const Config &c)
 		{"background.history", double(background.history), 1, 1e6},
 		{"background.var_threshold", background.var_threshold, 0.01, 1e4},
 		{"background.update_every", double(background.update_every), 1, 1e6},
+		{"background.downscale", double(background.downscale), 1, 8},
 		{"background.learning_rate", background.learning_rate, -1, 1},
 		{"background.face_zone_width", background.face_zone_width, 0, 10},
 		{"background.face_zone_height", background.face_zone_height, 0, 10},

@@ -426,6 +426,31 @@ TEST(BackgroundModelTest, ResetRestartsSchedule)
 	}
 }
 
+// At downscale 2 the model sees 2x2 blocks. After 40 frames of grey 60, a white 8x8 square
+// on even coordinates covers exactly 4x4 blocks: the mask is that square, no more. Moved by
+// one pixel, the square touches 5x5 blocks (the edge ones a quarter or half white, still
+// some 49 levels or more off the grey, far beyond MOG2's threshold of 4 standard deviations
+// of its minimum variance): the mask is those blocks, 10x10 pixels from (16, 16).
+TEST(BackgroundModelTest, DownscaleTwoClassifiesTwoByTwoBlocks)
+{
+	BackgroundConfig config = Config::defaults().background;
+	config.downscale = 2;
+	for (const int at : {16, 17}) {
+		BackgroundModel model(config);
+		cv::Mat fg;
+		for (int i = 0; i < 40; ++i)
+			model.apply(flat({60, 60, 60}), fg);
+		ASSERT_EQ(cv::countNonZero(fg), 0);
+		const cv::Rect square(at, at, 8, 8);
+		model.apply(flat({60, 60, 60}, &square, {255, 255, 255}), fg);
+		ASSERT_EQ(fg.size(), cv::Size(64, 48));
+		ASSERT_EQ(fg.type(), CV_8U);
+		const cv::Rect expected = at == 16 ? square : cv::Rect(16, 16, 10, 10);
+		EXPECT_EQ(cv::countNonZero(fg), expected.area()) << "square at " << at;
+		EXPECT_EQ(cv::countNonZero(fg(expected)), expected.area()) << "square at " << at;
+	}
+}
+
 TEST(BackgroundModelTest, DisabledMeansAllForeground)
 {
 	BackgroundConfig config = Config::thesis().background;

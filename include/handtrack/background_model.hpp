@@ -23,6 +23,7 @@ private:
 	cv::Ptr<cv::BackgroundSubtractorMOG2> mog2_;
 	long frame_ = 0;
 	cv::Mat raw_;
+	cv::Mat small_, small_foreground_; // at 1/downscale
 };
 
 } // namespace handtrack

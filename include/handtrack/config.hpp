@@ -67,8 +67,11 @@ struct BackgroundConfig {
 	bool enabled = true;
 	int history = 500; // MOG2 defaults (Zivkovic 2004, OpenCV 4.6)
 	double var_threshold = 16.0;
-	bool detect_shadows = true;  // shadows are marked 127 and do not count as foreground
-	int update_every = 2;        // the model learns on every N-th frame
+	bool detect_shadows = true; // shadows are marked 127 and do not count as foreground
+	int update_every = 2;       // the model learns on every N-th frame
+	// The model runs on the frame shrunk by this factor each way (INTER_AREA), its mask
+	// brought back by nearest neighbour: 2 costs MOG2 a quarter. 1 = the frame as it is.
+	int downscale = 1;
 	double learning_rate = -1.0; // -1 = OpenCV's automatic rate
 	// Where foreground is required. Everywhere: skin AND foreground, the
 	// thesis' rule. FaceZone: only inside the zone of the face and neck
