@@ -211,12 +211,14 @@ template <typename T> bool parse_value(std::string_view text, T &out, std::strin
 		char *end = nullptr;
 		errno = 0;
 		if constexpr (std::is_integral_v<T>) {
-			const long v = std::strtol(s.c_str(), &end, 10);
+			// long long, not long: long is as narrow as int on 32-bit ARM, where an
+			// out-of-range value would then read as no integer at all.
+			const long long v = std::strtoll(s.c_str(), &end, 10);
 			if (s.empty() || *end || errno)
 				return false;
-			// long is wider than int here: T(v) would wrap 4294967297 round to 1.
-			if (v < long(std::numeric_limits<T>::min()) ||
-			    v > long(std::numeric_limits<T>::max())) {
+			// T(v) would wrap 4294967297 round to 1.
+			if (v < static_cast<long long>(std::numeric_limits<T>::min()) ||
+			    v > static_cast<long long>(std::numeric_limits<T>::max())) {
 				allowed = "an integer from " +
 					  std::to_string(std::numeric_limits<T>::min()) + " to " +
 					  std::to_string(std::numeric_limits<T>::max());
