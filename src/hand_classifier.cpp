@@ -183,7 +183,11 @@ cv::Ptr<cv::ml::RTrees> train_forest(const ClassifierSpec &spec, const cv::Mat &
 				     const cv::Mat &responses)
 {
 	auto forest = cv::ml::RTrees::create();
-	forest->setMaxDepth(spec.depth); // OpenCV clips to 25 (see the header)
+	// OpenCV clips the depth to 25 (see the header), and reserves room for 2^depth nodes per
+	// tree before it grows one: a 32-bit address space cannot hold 2^25 of them
+	// (std::length_error "vector::reserve" on armhf), so there the depth stops at 18.
+	constexpr int kMaxDepth = sizeof(void *) < 8 ? 18 : 25;
+	forest->setMaxDepth(std::min(spec.depth, kMaxDepth));
 	forest->setMinSampleCount(spec.min_samples);
 	forest->setRegressionAccuracy(0.0f);
 	forest->setUseSurrogates(false); // no missing values in feature rows
