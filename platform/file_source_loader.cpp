@@ -4,6 +4,7 @@
 // of the executable, so the static library's own (src/file_source.cpp, which needs videoio) is
 // never taken from the archive, and the daemon does not map videoio, imgcodecs and the codec
 // libraries behind them (some 60 MB resident) unless it reads a file.
+#include "handtrack/data_files.hpp"
 #include "handtrack/file_source.hpp"
 
 #include <filesystem>
@@ -21,9 +22,8 @@ namespace
 // path from the binary's folder in the build tree and in the installed tree (CMakeLists.txt).
 std::string plugin_path()
 {
-	std::error_code ec;
-	const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-	const std::filesystem::path dir = ec ? std::filesystem::path(".") : exe.parent_path();
+	const std::filesystem::path found = executable_dir();
+	const std::filesystem::path dir = found.empty() ? std::filesystem::path(".") : found;
 	return (dir / HANDTRACK_PLUGIN_DIR / "file_source.so").lexically_normal().string();
 }
 

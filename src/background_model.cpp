@@ -39,7 +39,6 @@ void BackgroundModel::apply(const cv::Mat &bgr, cv::Mat &foreground)
 	cv::resize(bgr, small_, small, 0, 0, cv::INTER_AREA);
 	mog2_->apply(small_, raw_, rate);
 	cv::threshold(raw_, small_foreground_, 200, 255, cv::THRESH_BINARY);
-	foreground.create(bgr.size(), CV_8U);
 	cv::resize(small_foreground_, foreground, bgr.size(), 0, 0, cv::INTER_NEAREST);
 }
 

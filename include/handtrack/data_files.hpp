@@ -3,10 +3,14 @@
 // the binary was built from, so a build tree needs no install step.
 #pragma once
 
+#include <filesystem>
 #include <string>
 
 namespace handtrack
 {
+
+// The folder of the running executable (from /proc/self/exe); empty when it cannot be read.
+std::filesystem::path executable_dir();
 
 // relative is the file's path under share/handtrack, such as "profiles/profiles.json";
 // source_tree_path is its path in the source tree.
