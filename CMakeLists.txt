@@ -219,6 +219,13 @@ endif()
 if(NOT HANDTRACK_SANITIZE)
 	add_executable(handtrack_allocations bench/allocations.cpp bench/heap_counter.cpp)
 	target_link_libraries(handtrack_allocations PRIVATE handtrack)
+	if(HANDTRACK_TESTS)
+		# One OpenCV thread, so that each allocation lands in the stage that made it
+		# (TBB's workers would count into whichever stage was running).
+		add_test(NAME Allocations.FastStagesMakeNone
+			COMMAND handtrack_allocations --frames 300 --warmup 100 --threads 1
+				--modes T,DT --require-zero resize,colour,skin,background,clusters,hands)
+	endif()
 	add_library(handtrack_heap_counter SHARED bench/heap_counter.cpp)
 	foreach(tool load soak)
 		add_executable(handtrack_${tool} bench/daemon_${tool}.cpp)

@@ -1,7 +1,12 @@
 // handtrack_allocations: heap allocations per frame of the pipeline, after warm-up, in each
-// mode, counted by bench/heap_counter. A measurement, not a test: the pipeline does not
-// reach zero yet (OpenCV's resize, MOG2, cascade, SIFT and FLANN allocate inside).
+// mode, counted by bench/heap_counter. The fast kernels' resize, colour, skin, background,
+// clusters and hands stages (T, DT) make none, which ctest's Allocations.FastStagesMakeNone
+// holds them to; face detection (OpenCV's cascade) and, in DTL, SIFT and FLANN still
+// allocate inside OpenCV.
 //   handtrack_allocations [--frames N] [--warmup N] [--size WxH] [--scene NAME] [--threads N]
+//                         [--modes T,DT,DTL] [--require-zero STAGE,...]
+// --require-zero: exit 1 unless each named stage of the fast kernels made no allocation in
+// any mode run.
 #include "heap_counter.hpp"
 
 #include "handtrack/profile.hpp"
@@ -16,9 +21,25 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <vector>
 
 namespace
 {
+std::vector<std::string> split_list(const std::string &text)
+{
+	std::vector<std::string> out;
+	std::string item;
+	for (char c : text + ",") {
+		if (c == ',') {
+			if (!item.empty())
+				out.push_back(item);
+			item.clear();
+		} else {
+			item += c;
+		}
+	}
+	return out;
+}
 long long allocations()
 {
 	return handtrack_heap_counts()->allocations.load();
@@ -36,6 +57,7 @@ int main(int argc, char **argv)
 	long frames = 1000, warmup = 100;
 	std::string size_text = "640x480", scene_name = "crossing";
 	int threads = -1;
+	std::string modes_text = "T,DT,DTL", require_text;
 	for (int i = 1; i + 1 < argc; i += 2) {
 		const std::string k = argv[i], v = argv[i + 1];
 		if (k == "--frames")
@@ -48,6 +70,10 @@ int main(int argc, char **argv)
 			scene_name = v;
 		else if (k == "--threads")
 			threads = std::atoi(v.c_str());
+		else if (k == "--modes")
+			modes_text = v;
+		else if (k == "--require-zero")
+			require_text = v;
 		else {
 			std::fprintf(stderr, "handtrack_allocations: unknown option %s\n",
 				     k.c_str());
@@ -61,6 +87,31 @@ int main(int argc, char **argv)
 	}
 	if (threads >= 0)
 		cv::setNumThreads(threads);
+	std::vector<Mode> modes;
+	for (const std::string &m : split_list(modes_text)) {
+		Mode mode;
+		if (!parse_mode(m, mode, nullptr)) {
+			std::fprintf(stderr, "handtrack_allocations: --modes: unknown mode %s\n",
+				     m.c_str());
+			return 2;
+		}
+		modes.push_back(mode);
+	}
+	std::vector<int> required;
+	for (const std::string &name : split_list(require_text)) {
+		int found = -1;
+		for (int st = 0; st < int(Stage::Count); ++st)
+			if (name == stage_name(Stage(st)))
+				found = st;
+		if (found < 0) {
+			std::fprintf(stderr,
+				     "handtrack_allocations: --require-zero: unknown stage %s\n",
+				     name.c_str());
+			return 2;
+		}
+		required.push_back(found);
+	}
+	bool failed = false;
 	const SyntheticScene scene(scene_name, size);
 	std::printf("allocations per frame after %ld frames of warm-up, over %ld frames of the "
 		    "%s scene at %dx%d, %d OpenCV threads\n",
@@ -73,7 +124,7 @@ int main(int argc, char **argv)
 	std::printf("\n");
 	cv::Mat bgr;
 	SceneTruth truth;
-	for (Mode mode : {Mode::T, Mode::DT, Mode::DTL}) {
+	for (Mode mode : modes) {
 		for (Kernels kernels : {Kernels::Fast, Kernels::Reference}) {
 			Config c = Config::defaults();
 			c.mode = mode;
@@ -114,7 +165,20 @@ int main(int argc, char **argv)
 							      start_stages[s]) /
 							       double(n));
 			std::printf("\n");
+			for (int st : required) {
+				const long long made = t->stats().stage_allocations[size_t(st)] -
+						       start_stages[size_t(st)];
+				if (kernels == Kernels::Fast && made != 0) {
+					std::printf(
+						"FAIL: %s, fast kernels: the %s stage made %lld "
+						"allocations in %ld frames\n",
+						mode_name(mode), stage_name(Stage(st)), made, n);
+					failed = true;
+				}
+			}
 		}
 	}
-	return 0;
+	if (!required.empty() && !failed)
+		std::printf("PASS: no allocation in %s\n", require_text.c_str());
+	return failed ? 1 : 0;
 }

@@ -1,6 +1,7 @@
 #include "handtrack/face_zone.hpp"
 
 #include "handtrack/ellipse.hpp"
+#include "handtrack/mask_fill.hpp"
 
 #include <opencv2/imgproc.hpp>
 
@@ -27,10 +28,14 @@ bool FaceZone::contains(double x, double y) const
 	return ellipse_distance(face, x, y) < 1.0 || neck.contains(cv::Point(int(x), int(y)));
 }
 
-void FaceZone::draw(cv::Mat &mask) const
+void FaceZone::draw(cv::Mat &mask, Kernels kernels) const
 {
-	cv::ellipse(mask, cv::Point2d(face.cx, face.cy), cv::Size2d(face.alpha, face.beta), 0, 0,
-		    360, cv::Scalar(255), cv::FILLED);
+	const cv::Point2d centre(face.cx, face.cy);
+	const cv::Size2d axes(face.alpha, face.beta);
+	if (kernels == Kernels::Fast)
+		fill_ellipse(mask, cv::Point(centre), cv::Size(axes), 0);
+	else
+		cv::ellipse(mask, centre, axes, 0, 0, 360, cv::Scalar(255), cv::FILLED);
 	cv::rectangle(mask, neck, cv::Scalar(255), cv::FILLED);
 }
 

@@ -1,5 +1,7 @@
 #include "handtrack/hand_tracker.hpp"
 
+#include "handtrack/template_match.hpp"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -9,7 +11,10 @@
 namespace handtrack
 {
 
-HandTracker::HandTracker(const TrackingConfig &config) : config_(config) {}
+HandTracker::HandTracker(const TrackingConfig &config, Kernels kernels)
+    : config_(config), kernels_(kernels)
+{
+}
 
 void HandTracker::reset()
 {
@@ -307,6 +312,11 @@ void HandTracker::keep_template(Hand &h, const cv::Mat &grey)
 		h.templ.release();
 		return;
 	}
+	// A view of a frame-sized buffer made once: copyTo into a view of the right size
+	// does not reallocate as the hand's size changes.
+	if (h.templ_store.cols < grey.cols || h.templ_store.rows < grey.rows)
+		h.templ_store.create(grey.size(), CV_8U);
+	h.templ = h.templ_store(cv::Rect(0, 0, box.width, box.height));
 	grey(box).copyTo(h.templ);
 	h.centre_in_templ = {h.ellipse.cx - box.x, h.ellipse.cy - box.y};
 }
@@ -324,10 +334,17 @@ bool HandTracker::match_template(Hand &h, const Ellipse &predicted, const cv::Ma
 				cv::Rect(0, 0, grey.cols, grey.rows);
 	if (window.width < tw || window.height < th)
 		return false;
-	cv::matchTemplate(grey(window), h.templ, match_scores_, cv::TM_CCOEFF_NORMED);
 	double best;
 	cv::Point at;
-	cv::minMaxLoc(match_scores_, nullptr, &best, nullptr, &at);
+	if (kernels_ == Kernels::Fast) {
+		TemplateMatch m;
+		best_template_match(grey(window), h.templ, m);
+		best = m.score;
+		at = m.at;
+	} else {
+		cv::matchTemplate(grey(window), h.templ, match_scores_, cv::TM_CCOEFF_NORMED);
+		cv::minMaxLoc(match_scores_, nullptr, &best, nullptr, &at);
+	}
 	if (!(best >= config_.merge_template_score))
 		return false;
 	centre = {window.x + at.x + h.centre_in_templ.x, window.y + at.y + h.centre_in_templ.y};

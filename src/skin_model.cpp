@@ -1,6 +1,7 @@
 #include "handtrack/skin_model.hpp"
 
 #include "handtrack/colour_bins.hpp"
+#include "handtrack/mask_fill.hpp"
 
 #include <opencv2/imgproc.hpp>
 
@@ -10,7 +11,28 @@
 namespace handtrack
 {
 
-SkinModel::SkinModel(const SkinConfig &config) : config_(config) {}
+SkinModel::SkinModel(const SkinConfig &config, Kernels kernels) : config_(config), kernels_(kernels)
+{
+	if (kernels_ != Kernels::Fast)
+		return;
+	const int rows = config_.hue_bins, cols = config_.sat_bins;
+	sample_.create(rows, cols, CV_32F);
+	face_hist_.create(rows, cols, CV_32F);
+	frame_hist_.create(rows, cols, CV_32F);
+	hist_.create(rows, cols, CV_32F);
+	ratio_.create(rows, cols, CV_32F);
+	lut_.create(rows, cols, CV_8U);
+	const double sigma = config_.histogram_blur_sigma;
+	if (sigma > 0.0) {
+		// cv::GaussianBlur's choice for float images: 4 sigma each side, odd.
+		const int ksize = cvRound(sigma * 4 * 2 + 1) | 1;
+		const cv::Mat k = cv::getGaussianKernel(ksize, sigma, CV_32F);
+		gaussian_.assign(k.ptr<float>(), k.ptr<float>() + ksize);
+		pad_ = std::max(1, int(std::ceil(3 * sigma)));
+		padded_.create(rows + 2 * pad_, cols, CV_32F);
+		filtered_.create(rows + 2 * pad_, cols, CV_32F);
+	}
+}
 
 void SkinModel::sample_disc(const cv::Rect &face, double radius_fraction, cv::Point &centre,
 			    int &radius)
@@ -39,29 +61,71 @@ void SkinModel::accumulate(const cv::Mat &hsv, const cv::Mat &mask, cv::Mat &his
 	}
 }
 
-namespace
+// Smooths a hue x saturation histogram; hue wraps around (red is at both ends): the rows
+// are padded by wrapping 3 sigma each side, then blurred with the border replicated.
+void SkinModel::blur_histogram(cv::Mat &hist)
 {
-
-// Smooths a hue x saturation histogram; hue wraps around (red is at both ends).
-void blur_histogram(cv::Mat &hist, double sigma)
-{
+	const double sigma = config_.histogram_blur_sigma;
 	if (sigma <= 0.0)
 		return;
-	const int pad = std::max(1, int(std::ceil(3 * sigma)));
-	cv::Mat padded;
-	cv::copyMakeBorder(hist, padded, pad, pad, 0, 0, cv::BORDER_WRAP);
-	cv::GaussianBlur(padded, padded, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
-	padded.rowRange(pad, pad + hist.rows).copyTo(hist);
+	if (kernels_ != Kernels::Fast) {
+		const int pad = std::max(1, int(std::ceil(3 * sigma)));
+		cv::Mat padded;
+		cv::copyMakeBorder(hist, padded, pad, pad, 0, 0, cv::BORDER_WRAP);
+		cv::GaussianBlur(padded, padded, cv::Size(0, 0), sigma, sigma,
+				 cv::BORDER_REPLICATE);
+		padded.rowRange(pad, pad + hist.rows).copyTo(hist);
+		return;
+	}
+	const int rows = hist.rows, cols = hist.cols, prows = rows + 2 * pad_;
+	const int radius = int(gaussian_.size()) / 2;
+	for (int r = 0; r < prows; ++r) {
+		const int src = ((r - pad_) % rows + rows) % rows;
+		std::copy_n(hist.ptr<float>(src), cols, padded_.ptr<float>(r));
+	}
+	for (int r = 0; r < prows; ++r) {
+		const float *in = padded_.ptr<float>(r);
+		float *out = filtered_.ptr<float>(r);
+		for (int c = 0; c < cols; ++c) {
+			float acc = 0.0f;
+			for (int j = 0; j < int(gaussian_.size()); ++j)
+				acc += gaussian_[size_t(j)] *
+				       in[std::clamp(c + j - radius, 0, cols - 1)];
+			out[c] = acc;
+		}
+	}
+	for (int r = 0; r < rows; ++r) {
+		float *out = hist.ptr<float>(r);
+		for (int c = 0; c < cols; ++c) {
+			float acc = 0.0f;
+			for (int i = 0; i < int(gaussian_.size()); ++i)
+				acc += gaussian_[size_t(i)] *
+				       filtered_.at<float>(
+					       std::clamp(r + pad_ + i - radius, 0, prows - 1), c);
+			out[c] = acc;
+		}
+	}
 }
 
-void normalise_sum(cv::Mat &hist)
+void SkinModel::normalise_sum(cv::Mat &hist) const
 {
-	const double s = cv::sum(hist)[0];
-	if (s > 0)
-		hist *= 1.0 / s;
+	if (kernels_ != Kernels::Fast) {
+		const double s = cv::sum(hist)[0];
+		if (s > 0)
+			hist *= 1.0 / s;
+		return;
+	}
+	double s = 0.0;
+	for (int r = 0; r < hist.rows; ++r)
+		for (int c = 0; c < hist.cols; ++c)
+			s += hist.at<float>(r, c);
+	if (!(s > 0))
+		return;
+	const double k = 1.0 / s;
+	for (int r = 0; r < hist.rows; ++r)
+		for (int c = 0; c < hist.cols; ++c)
+			hist.at<float>(r, c) = float(hist.at<float>(r, c) * k);
 }
-
-} // namespace
 
 // The disc around the nose as a mask of the frame: the same cv::circle for both paths.
 bool SkinModel::disc_mask(cv::Size frame, const cv::Rect &face_box)
@@ -73,7 +137,7 @@ bool SkinModel::disc_mask(cv::Size frame, const cv::Rect &face_box)
 	int radius;
 	sample_disc(face, config_.sample_radius_fraction, centre, radius);
 	disc_.create(frame, CV_8U);
-	disc_.setTo(0);
+	fill_mask(disc_, 0);
 	cv::circle(disc_, centre, radius, cv::Scalar(255), cv::FILLED);
 	return true;
 }
@@ -91,7 +155,7 @@ bool SkinModel::learn_bins(const cv::Mat &bins, const cv::Rect &face_box)
 	if (!disc_mask(bins.size(), face_box))
 		return false;
 	sample_.create(config_.hue_bins, config_.sat_bins, CV_32F);
-	sample_.setTo(0);
+	std::fill_n(sample_.ptr<float>(), sample_.total(), 0.0f);
 	float *h = sample_.ptr<float>();
 	for (int y = 0; y < bins.rows; ++y) {
 		const std::uint16_t *b = bins.ptr<std::uint16_t>(y);
@@ -105,15 +169,32 @@ bool SkinModel::learn_bins(const cv::Mat &bins, const cv::Rect &face_box)
 
 bool SkinModel::learn_histogram(cv::Mat &hist)
 {
-	if (cv::sum(hist)[0] <= 0.0)
+	bool any = false;
+	for (int r = 0; r < hist.rows && !any; ++r)
+		for (int c = 0; c < hist.cols && !any; ++c)
+			any = hist.at<float>(r, c) > 0.0f; // counts: none is negative
+	if (!any)
 		return false;
-	blur_histogram(hist, config_.histogram_blur_sigma);
+	blur_histogram(hist);
 	normalise_sum(hist);
-	if (!ready_ || config_.model_update_rate >= 1.0 || face_hist_.empty())
-		face_hist_ = hist.clone();
-	else
-		face_hist_ = face_hist_ * (1.0 - config_.model_update_rate) +
-			     hist * config_.model_update_rate;
+	const bool replace = !ready_ || config_.model_update_rate >= 1.0 || face_hist_.empty();
+	if (kernels_ != Kernels::Fast) {
+		if (replace)
+			face_hist_ = hist.clone();
+		else
+			face_hist_ = face_hist_ * (1.0 - config_.model_update_rate) +
+				     hist * config_.model_update_rate;
+	} else if (replace) {
+		hist.copyTo(face_hist_);
+	} else {
+		const double keep = 1.0 - config_.model_update_rate,
+			     add = config_.model_update_rate;
+		for (int r = 0; r < hist.rows; ++r)
+			for (int c = 0; c < hist.cols; ++c) {
+				float &f = face_hist_.at<float>(r, c);
+				f = float(f * keep + hist.at<float>(r, c) * add);
+			}
+	}
 	ready_ = true;
 	rebuild();
 	return true;
@@ -140,7 +221,7 @@ void SkinModel::observe_counts(std::span<const std::int32_t> counts)
 
 void SkinModel::observe_histogram(cv::Mat &hist)
 {
-	blur_histogram(hist, config_.histogram_blur_sigma);
+	blur_histogram(hist);
 	normalise_sum(hist);
 	hist.copyTo(frame_hist_);
 	have_frame_ = true;
@@ -150,6 +231,10 @@ void SkinModel::observe_histogram(cv::Mat &hist)
 
 void SkinModel::rebuild()
 {
+	if (kernels_ == Kernels::Fast) {
+		rebuild_in_place();
+		return;
+	}
 	cv::Mat p;
 	if (config_.background_ratio && have_frame_) {
 		// Bayes: P(skin | c) = P(c | skin) P(skin) / P(c), with P(c) the
@@ -164,6 +249,29 @@ void SkinModel::rebuild()
 	// tutorial does; the minimum of a histogram with empty bins is 0.
 	hist_ = maxv > 0 ? p * (255.0 / maxv) : p;
 	hist_.convertTo(lut_, CV_8U); // rounds like cv::calcBackProject does
+}
+
+// rebuild()'s arithmetic in loops over the buffers the constructor made.
+void SkinModel::rebuild_in_place()
+{
+	const bool ratio = config_.background_ratio && have_frame_;
+	const float prior = float(config_.ratio_prior);
+	float maxv = 0.0f;
+	for (int r = 0; r < ratio_.rows; ++r)
+		for (int c = 0; c < ratio_.cols; ++c) {
+			float v = face_hist_.at<float>(r, c);
+			if (ratio)
+				v = v / (frame_hist_.at<float>(r, c) + prior);
+			ratio_.at<float>(r, c) = v;
+			maxv = std::max(maxv, v);
+		}
+	const double k = maxv > 0 ? 255.0 / maxv : 1.0;
+	for (int r = 0; r < ratio_.rows; ++r)
+		for (int c = 0; c < ratio_.cols; ++c) {
+			const float v = float(ratio_.at<float>(r, c) * k);
+			hist_.at<float>(r, c) = v;
+			lut_.at<uchar>(r, c) = cv::saturate_cast<uchar>(v);
+		}
 }
 
 void SkinModel::segment(const cv::Mat &hsv, cv::Mat &prob, cv::Mat &mask) const
@@ -199,8 +307,8 @@ void SkinModel::segment_bins(const cv::Mat &bins, cv::Mat &prob, cv::Mat &mask) 
 	prob.create(bins.size(), CV_8U);
 	mask.create(bins.size(), CV_8U);
 	if (!ready_) {
-		prob.setTo(0);
-		mask.setTo(0);
+		fill_mask(prob, 0);
+		fill_mask(mask, 0);
 		return;
 	}
 	back_project(bins, std::span<const std::uint8_t>(lut_.ptr<uchar>(), lut_.total()), prob);

@@ -4,12 +4,15 @@
 #include "handtrack/background_model.hpp"
 #include "handtrack/clusters.hpp"
 #include "handtrack/colour_bins.hpp"
+#include "handtrack/downscale.hpp"
 #include "handtrack/face_detector.hpp"
 #include "handtrack/face_zone.hpp"
 #include "handtrack/hand_detector.hpp"
 #include "handtrack/hand_learner.hpp"
 #include "handtrack/hand_tracker.hpp"
+#include "handtrack/mask_fill.hpp"
 #include "handtrack/morphology.hpp"
+#include "handtrack/row_pool.hpp"
 #include "handtrack/skin_model.hpp"
 
 #include <opencv2/imgproc.hpp>
@@ -33,10 +36,11 @@ void set_allocation_probe(AllocationProbe probe)
 
 struct Tracker::Impl {
 	explicit Impl(const Config &c)
-	    : config(c), face(c.face, c.kernels == Kernels::Fast), skin(c.skin),
-	      background(c.background),
+	    : config(c), rows(std::max(1, cv::getNumThreads())),
+	      face(c.face, c.kernels == Kernels::Fast), skin(c.skin, c.kernels),
+	      background(c.background, c.kernels, &rows),
 	      clusters(c.clusters, c.tracking.ellipse_scale, c.kernels == Kernels::Fast),
-	      hands(c.tracking)
+	      hands(c.tracking, c.kernels)
 	{
 		const int r = c.clusters.fill_skin_radius;
 		if (r > 0)
@@ -47,6 +51,7 @@ struct Tracker::Impl {
 	}
 
 	Config config;
+	RowPool rows; // the fast stages' helper threads (OpenCV's thread count)
 	FaceDetector face;
 	SkinModel skin;
 	BackgroundModel background;
@@ -349,6 +354,29 @@ struct Tracker::Impl {
 		}
 	}
 
+	// The same pixels either way (tests/mask_fill_test.cpp); OpenCV's drawing allocates
+	// its point and edge lists on every call.
+	void fill_hull(cv::Mat &mask, const std::vector<cv::Point> &hull) const
+	{
+		if (hull.empty())
+			return;
+		if (config.kernels == Kernels::Fast)
+			fill_convex_polygon(mask, hull);
+		else
+			cv::fillConvexPoly(mask, hull, cv::Scalar(255));
+	}
+	void fill_scaled_ellipse(cv::Mat &mask, const Ellipse &e, double k) const
+	{
+		const cv::Point2d centre(e.cx, e.cy);
+		const cv::Size2d axes(k * e.alpha, k * e.beta);
+		const double degrees = e.theta * 180.0 / M_PI;
+		if (config.kernels == Kernels::Fast)
+			fill_ellipse(mask, cv::Point(centre), cv::Size(axes), degrees);
+		else
+			cv::ellipse(mask, centre, axes, degrees, 0, 360, cv::Scalar(255),
+				    cv::FILLED);
+	}
+
 	FrameResult track(const cv::Mat &input)
 	{
 		FrameResult r;
@@ -356,7 +384,11 @@ struct Tracker::Impl {
 		double scale = 1.0;
 		if (config.processing_width > 0 && input.cols != config.processing_width) {
 			scale = double(config.processing_width) / input.cols;
-			cv::resize(input, dbg.frame, cv::Size(), scale, scale, cv::INTER_AREA);
+			// The same pixels; cv::resize allocates its tables on every call.
+			const int k = whole_factor(input.size(), config.processing_width);
+			if (config.kernels != Kernels::Fast || !area_downscale(input, k, dbg.frame))
+				cv::resize(input, dbg.frame, cv::Size(), scale, scale,
+					   cv::INTER_AREA);
 		} else {
 			input.copyTo(dbg.frame);
 		}
@@ -404,9 +436,9 @@ struct Tracker::Impl {
 			config.tracking.init_from_static_skin || config.tracking.keep_previous_hull;
 		if (need_zone_mask) {
 			zone_mask.create(bgr.size(), CV_8U);
-			zone_mask.setTo(0);
+			fill_mask(zone_mask, 0);
 			if (zone)
-				zone->draw(zone_mask);
+				zone->draw(zone_mask, config.kernels);
 		}
 		if (config.tracking.init_from_static_skin)
 			dbg.foreground.copyTo(motion);
@@ -415,26 +447,19 @@ struct Tracker::Impl {
 
 		if (config.tracking.keep_previous_hull) {
 			repair_mask.create(bgr.size(), CV_8U);
-			repair_mask.setTo(0);
+			fill_mask(repair_mask, 0);
 			const auto pred = hands.predict();
 			for (Side s : kSides) {
-				if (!hands.previous_hull(s).empty())
-					cv::fillConvexPoly(repair_mask, hands.previous_hull(s),
-							   cv::Scalar(255));
+				fill_hull(repair_mask, hands.previous_hull(s));
 				// The hull alone shrinks as MOG2 absorbs a still hand's
 				// edges; the predicted ellipse, enlarged, keeps them.
-				if (pred[index(s)] && config.tracking.keep_ellipse_scale > 0) {
-					const Ellipse &e = *pred[index(s)];
-					const double k = config.tracking.keep_ellipse_scale;
-					cv::ellipse(repair_mask, cv::Point2d(e.cx, e.cy),
-						    cv::Size2d(k * e.alpha, k * e.beta),
-						    e.theta * 180.0 / M_PI, 0, 360, cv::Scalar(255),
-						    cv::FILLED);
-				}
+				if (pred[index(s)] && config.tracking.keep_ellipse_scale > 0)
+					fill_scaled_ellipse(repair_mask, *pred[index(s)],
+							    config.tracking.keep_ellipse_scale);
 			}
 			// Not in the face zone: there the kept hull would lock the
 			// hand onto the face once it passes over it.
-			repair_mask.setTo(0, zone_mask);
+			clear_where(repair_mask, zone_mask);
 			cv::bitwise_or(dbg.foreground, repair_mask, dbg.foreground);
 		}
 		if (config.background.require == BackgroundConfig::Require::FaceZone)
@@ -450,11 +475,10 @@ struct Tracker::Impl {
 			if (hands.needs_repair(s, assoc)) {
 				if (!repair) {
 					repair_mask.create(bgr.size(), CV_8U);
-					repair_mask.setTo(0);
+					fill_mask(repair_mask, 0);
 				}
 				repair = true;
-				cv::fillConvexPoly(repair_mask, hands.previous_hull(s),
-						   cv::Scalar(255));
+				fill_hull(repair_mask, hands.previous_hull(s));
 			}
 		if (repair) {
 			cv::bitwise_and(dbg.skin, repair_mask, repair_mask);

@@ -17,8 +17,9 @@ struct FaceZone {
 
 	static FaceZone around(const cv::Rect &face_box, const BackgroundConfig &config);
 	bool contains(double x, double y) const;
-	// Sets the zone's pixels of mask (CV_8U) to 255.
-	void draw(cv::Mat &mask) const;
+	// Sets the zone's pixels of mask (CV_8U) to 255; the fast kernels draw the ellipse
+	// through handtrack/mask_fill (OpenCV's pixels, no heap).
+	void draw(cv::Mat &mask, Kernels kernels) const;
 };
 
 } // namespace handtrack

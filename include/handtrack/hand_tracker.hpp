@@ -18,7 +18,9 @@ namespace handtrack
 class HandTracker
 {
 public:
-	explicit HandTracker(const TrackingConfig &config);
+	// kernels: Fast matches templates with handtrack/template_match (no heap), Reference
+	// with cv::matchTemplate.
+	explicit HandTracker(const TrackingConfig &config, Kernels kernels = Kernels::Reference);
 
 	// The ellipses to associate against this frame (prediction applied).
 	std::array<std::optional<Ellipse>, 2> predict() const;
@@ -86,7 +88,8 @@ private:
 		std::vector<cv::Point> hull;
 		bool ever = false;
 		double held = 0.0;
-		cv::Mat templ; // grey patch of the hand, last seen on its own
+		cv::Mat templ;       // grey patch of the hand, last seen on its own
+		cv::Mat templ_store; // the buffer templ views
 		cv::Point2d centre_in_templ;
 	};
 	// Where hand h's template matches best near its prediction, if well enough.
@@ -109,6 +112,7 @@ private:
 				 std::vector<cv::Point> &hull, std::vector<cv::Point> &scratch);
 
 	TrackingConfig config_;
+	Kernels kernels_;
 	std::array<Hand, 2> hands_;
 	std::vector<cv::Point> scratch_;
 };

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <span>
+#include <vector>
 
 namespace handtrack
 {
@@ -16,7 +17,10 @@ namespace handtrack
 class SkinModel
 {
 public:
-	explicit SkinModel(const SkinConfig &config);
+	// kernels: Fast smooths, normalises and mixes the histograms in its own loops over
+	// buffers made here, touching no heap per frame; Reference through cv::GaussianBlur and
+	// matrix expressions. The two agree to float rounding (tests/skin_model_test.cpp).
+	explicit SkinModel(const SkinConfig &config, Kernels kernels = Kernels::Reference);
 
 	// Samples the disc around the nose (centre of the face box, radius
 	// sample_radius_fraction x width) and rebuilds the histogram.
@@ -50,9 +54,17 @@ private:
 	bool learn_histogram(cv::Mat &hist);
 	void observe_histogram(cv::Mat &hist);
 	void blur_and_threshold(cv::Mat &prob, cv::Mat &mask) const;
+	void blur_histogram(cv::Mat &hist);
+	void normalise_sum(cv::Mat &hist) const;
+	void rebuild_in_place();
 	cv::Mat disc_, sample_; // scratch: the sampling disc, a histogram being built
+	// Fast kernels' scratch: the hue-wrapped histogram, its row-filtered copy, the ratio.
+	cv::Mat padded_, filtered_, ratio_;
+	std::vector<float> gaussian_; // the kernel cv::GaussianBlur would use for the sigma
+	int pad_ = 0;
 
 	SkinConfig config_;
+	Kernels kernels_;
 	cv::Mat hist_;       // P(colour | skin) x 255 / max, as used for back-projection
 	cv::Mat face_hist_;  // normalised to sum 1
 	cv::Mat frame_hist_; // normalised to sum 1

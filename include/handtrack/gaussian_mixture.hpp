@@ -1,0 +1,73 @@
+// Zivkovic's adaptive Gaussian mixture background model (Zivkovic, "Improved adaptive
+// Gaussian mixture model for background subtraction", ICPR 2004; Zivkovic and van der
+// Heijden, Pattern Recognition Letters 27, 2006), the fast kernels' MOG2. It computes what
+// OpenCV 4.6's BackgroundSubtractorMOG2 computes, in the same float operations in the same
+// order, so that its masks are OpenCV's bit for bit (tests/gaussian_mixture_test.cpp, on
+// real clips); unlike OpenCV's it takes all its memory at construction and splits rows
+// across a RowPool, so a frame touches no heap.
+//
+// Per pixel: up to five modes (weight, variance, BGR mean), sorted by weight. A pixel fits
+// the first mode within var_threshold_gen variances (updating it by the learning rate);
+// it is background when a mode within var_threshold variances is reached before the
+// weights add up to background_ratio. Prune: weights below the complexity prior fall out.
+#pragma once
+
+#include "handtrack/row_pool.hpp"
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <vector>
+
+namespace handtrack
+{
+
+struct GaussianMixtureParams {
+	// OpenCV's defaults (createBackgroundSubtractorMOG2 and its setters).
+	int history = 500;
+	float var_threshold = 16.0f; // Tb: the squared Mahalanobis distance for background
+	bool detect_shadows = true;
+	int mixtures = 5;
+	float background_ratio = 0.9f;  // TB
+	float var_threshold_gen = 9.0f; // Tg: the distance for fitting a mode
+	float var_init = 15.0f, var_min = 4.0f, var_max = 75.0f;
+	float complexity_reduction = 0.05f; // cT
+	float shadow_threshold = 0.5f;      // tau: how much darker a shadow may be
+	std::uint8_t shadow_value = 127;
+};
+
+class GaussianMixtureBackground
+{
+public:
+	// The model is made for frames up to max_size; pool (may be null) runs the rows.
+	GaussianMixtureBackground(const GaussianMixtureParams &params, cv::Size max_size,
+				  RowPool *pool);
+	// bgr: CV_8UC3. mask: CV_8U, 0 background, 255 foreground, shadow_value shadow.
+	// rate: the learning rate, or negative for OpenCV's automatic 1 / min(2 n, history).
+	// The first frame, and a frame of another size, start the model afresh (a larger one
+	// than max_size reallocates it).
+	void apply(const cv::Mat &bgr, cv::Mat &mask, double rate);
+	void reset() { frames_ = 0; }
+
+private:
+	struct Mode {
+		float weight;
+		float variance;
+	};
+	struct Frame; // one call's arguments, for the row bands
+	void start(cv::Size size);
+	void rows(const Frame &f, int band, int begin, int end);
+	static bool is_shadow(const float *data, int modes, const Mode *gmm, const float *mean,
+			      float tb, float ratio, float tau);
+
+	GaussianMixtureParams p_;
+	RowPool *pool_;
+	cv::Size max_size_, size_;
+	long frames_ = 0;
+	std::vector<Mode> modes_;        // size_.area() x mixtures
+	std::vector<float> means_;       // size_.area() x mixtures x 3
+	std::vector<std::uint8_t> used_; // modes in use per pixel
+	std::vector<float> row_buffers_; // a float row per band
+};
+
+} // namespace handtrack

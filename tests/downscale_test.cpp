@@ -1,0 +1,82 @@
+#include "handtrack/downscale.hpp"
+
+#include "test_data.hpp"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+using namespace handtrack;
+
+TEST(Downscale, BlockMeansByHand)
+{
+	// 2x2 blocks: (1+2+3+4+2)/4 = 3 (2.5 rounds up); (0+0+0+1+2)/4 = 0 (0.25 down);
+	// (255*4+2)/4 = 255; (1+1+0+0+2)/4 = 1 (0.5 up).
+	const cv::Mat src = (cv::Mat_<uchar>(2, 8) << 1, 2, 0, 0, 255, 255, 1, 1, //
+			     3, 4, 0, 1, 255, 255, 0, 0);
+	cv::Mat dst;
+	ASSERT_TRUE(area_downscale(src, 2, dst));
+	EXPECT_EQ(dst.size(), cv::Size(4, 1));
+	EXPECT_EQ(dst.at<uchar>(0, 0), 3);
+	EXPECT_EQ(dst.at<uchar>(0, 1), 0);
+	EXPECT_EQ(dst.at<uchar>(0, 2), 255);
+	EXPECT_EQ(dst.at<uchar>(0, 3), 1);
+	// 3x3 of 0..8: 36 / 9 = 4. 4x4 blocks of sum 8 and 24: 0.5 and 1.5 round to even,
+	// 0 and 2.
+	const cv::Mat nine = (cv::Mat_<uchar>(3, 3) << 0, 1, 2, 3, 4, 5, 6, 7, 8);
+	ASSERT_TRUE(area_downscale(nine, 3, dst));
+	EXPECT_EQ(dst.size(), cv::Size(1, 1));
+	EXPECT_EQ(dst.at<uchar>(0, 0), 4);
+	cv::Mat sixteen(4, 8, CV_8U, cv::Scalar(0));
+	sixteen(cv::Rect(0, 0, 4, 2)).setTo(1);
+	sixteen(cv::Rect(4, 0, 4, 3)).setTo(2);
+	ASSERT_TRUE(area_downscale(sixteen, 4, dst));
+	EXPECT_EQ(dst.at<uchar>(0, 0), 0);
+	EXPECT_EQ(dst.at<uchar>(0, 1), 2);
+}
+
+TEST(Downscale, RefusesOtherTypesAndFactors)
+{
+	cv::Mat dst(3, 3, CV_8U, cv::Scalar(5));
+	EXPECT_FALSE(area_downscale(cv::Mat(8, 8, CV_16U), 2, dst));
+	EXPECT_FALSE(area_downscale(cv::Mat(8, 8, CV_8UC4), 2, dst));
+	EXPECT_FALSE(area_downscale(cv::Mat(8, 8, CV_8U), 0, dst));
+	EXPECT_FALSE(area_downscale(cv::Mat(8, 8, CV_8U), 9, dst));
+	EXPECT_FALSE(area_downscale(cv::Mat(8, 9, CV_8U), 2, dst)); // 9 columns
+	EXPECT_FALSE(area_downscale(cv::Mat(9, 8, CV_8U), 2, dst));
+	EXPECT_EQ(dst.size(), cv::Size(3, 3));
+	EXPECT_EQ(whole_factor({640, 480}, 320), 2);
+	EXPECT_EQ(whole_factor({1280, 720}, 320), 4);
+	EXPECT_EQ(whole_factor({640, 480}, 300), 0);
+	EXPECT_EQ(whole_factor({640, 481}, 320), 0);
+	EXPECT_EQ(whole_factor({640, 480}, 0), 0);
+}
+
+// The pixels cv::resize gives with INTER_AREA at a whole factor, on real frames in colour
+// and grey, at factors 2, 3 and 4, whole and through a view.
+TEST(Downscale, EqualsOpenCvsAreaResizeOnRealFrames)
+{
+	int frames = 0;
+	test::for_eval_frames({0, 40}, [&](const std::string &clip, int index, const cv::Mat &bgr) {
+		// Cut to multiples of 12, so that 2, 3 and 4 divide them; the view starts off
+		// the first pixel.
+		const cv::Mat whole = bgr(cv::Rect(0, 0, bgr.cols / 12 * 12, bgr.rows / 12 * 12));
+		const cv::Mat view =
+			bgr(cv::Rect(1, 1, (bgr.cols - 1) / 12 * 12, (bgr.rows - 1) / 12 * 12));
+		cv::Mat grey;
+		cv::cvtColor(whole, grey, cv::COLOR_BGR2GRAY);
+		for (const cv::Mat &img : {whole, grey, view})
+			for (int k : {2, 3, 4}) {
+				cv::Mat ours, theirs;
+				ASSERT_TRUE(area_downscale(img, k, ours));
+				cv::resize(img, theirs, cv::Size(img.cols / k, img.rows / k), 0, 0,
+					   cv::INTER_AREA);
+				ASSERT_EQ(ours.size(), theirs.size());
+				EXPECT_EQ(cv::norm(ours, theirs, cv::NORM_INF), 0)
+					<< clip << " frame " << index << " factor " << k << " "
+					<< img.size();
+			}
+		++frames;
+	});
+	if (frames == 0)
+		GTEST_SKIP() << "no eval clips under " << test::data_dir() << "/eval/clips";
+}
