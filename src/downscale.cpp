@@ -9,12 +9,14 @@ namespace
 {
 
 // Factor 0: the factor comes at run time; otherwise the compiler unrolls the block.
-template <int Channels, int Factor> void downscale(const cv::Mat &src, int factor, cv::Mat &dst)
+template <int Channels, int Factor>
+void downscale(const cv::Mat &src, int factor, cv::Mat &dst, int begin, int end)
 {
 	const int f = Factor ? Factor : factor, area = f * f;
-	for (int y = 0; y < dst.rows; ++y) {
+	const int cols = dst.cols; // a local: byte stores could alias dst's fields
+	for (int y = begin; y < end; ++y) {
 		uchar *out = dst.ptr<uchar>(y);
-		for (int x = 0; x < dst.cols; ++x)
+		for (int x = 0; x < cols; ++x)
 			for (int c = 0; c < Channels; ++c) {
 				int sum = 0;
 				for (int dy = 0; dy < f; ++dy) {
@@ -35,17 +37,25 @@ template <int Channels, int Factor> void downscale(const cv::Mat &src, int facto
 
 } // namespace
 
-bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst)
+bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool)
 {
 	if ((src.type() != CV_8UC1 && src.type() != CV_8UC3) || factor < 1 || factor > 64 ||
 	    src.cols < factor || src.rows < factor || src.cols % factor || src.rows % factor)
 		return false;
 	dst.create(src.rows / factor, src.cols / factor, src.type());
 	const bool colour = src.channels() == 3;
-	if (factor == 2)
-		colour ? downscale<3, 2>(src, factor, dst) : downscale<1, 2>(src, factor, dst);
+	auto body = [&](int, int begin, int end) {
+		if (factor == 2)
+			colour ? downscale<3, 2>(src, factor, dst, begin, end)
+			       : downscale<1, 2>(src, factor, dst, begin, end);
+		else
+			colour ? downscale<3, 0>(src, factor, dst, begin, end)
+			       : downscale<1, 0>(src, factor, dst, begin, end);
+	};
+	if (pool)
+		pool->run(dst.rows, body);
 	else
-		colour ? downscale<3, 0>(src, factor, dst) : downscale<1, 0>(src, factor, dst);
+		body(0, 0, dst.rows);
 	return true;
 }
 

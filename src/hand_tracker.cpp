@@ -314,8 +314,10 @@ void HandTracker::keep_template(Hand &h, const cv::Mat &grey)
 	}
 	// A view of a frame-sized buffer made once: copyTo into a view of the right size
 	// does not reallocate as the hand's size changes.
-	if (h.templ_store.cols < grey.cols || h.templ_store.rows < grey.rows)
+	if (h.templ_store.cols < grey.cols || h.templ_store.rows < grey.rows) {
 		h.templ_store.create(grey.size(), CV_8U);
+		matcher_.reserve(grey.cols); // no window is wider than the frame
+	}
 	h.templ = h.templ_store(cv::Rect(0, 0, box.width, box.height));
 	grey(box).copyTo(h.templ);
 	h.centre_in_templ = {h.ellipse.cx - box.x, h.ellipse.cy - box.y};
@@ -338,7 +340,7 @@ bool HandTracker::match_template(Hand &h, const Ellipse &predicted, const cv::Ma
 	cv::Point at;
 	if (kernels_ == Kernels::Fast) {
 		TemplateMatch m;
-		best_template_match(grey(window), h.templ, m);
+		matcher_.best(grey(window), h.templ, m);
 		best = m.score;
 		at = m.at;
 	} else {

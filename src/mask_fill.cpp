@@ -237,10 +237,13 @@ void fill_mask(cv::Mat &mask, std::uint8_t value)
 void clear_where(cv::Mat &mask, const cv::Mat &where)
 {
 	CV_Assert(mask.type() == CV_8U && where.type() == CV_8U && mask.size() == where.size());
-	for (int y = 0; y < mask.rows; ++y) {
+	// The bounds in locals: a byte store may alias the Mat's own fields, which would keep
+	// the compiler from vectorising.
+	const int rows = mask.rows, cols = mask.cols;
+	for (int y = 0; y < rows; ++y) {
 		uchar *m = mask.ptr<uchar>(y);
 		const uchar *w = where.ptr<uchar>(y);
-		for (int x = 0; x < mask.cols; ++x)
+		for (int x = 0; x < cols; ++x)
 			m[x] = w[x] ? 0 : m[x];
 	}
 }

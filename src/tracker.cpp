@@ -386,7 +386,8 @@ struct Tracker::Impl {
 			scale = double(config.processing_width) / input.cols;
 			// The same pixels; cv::resize allocates its tables on every call.
 			const int k = whole_factor(input.size(), config.processing_width);
-			if (config.kernels != Kernels::Fast || !area_downscale(input, k, dbg.frame))
+			if (config.kernels != Kernels::Fast ||
+			    !area_downscale(input, k, dbg.frame, &rows))
 				cv::resize(input, dbg.frame, cv::Size(), scale, scale,
 					   cv::INTER_AREA);
 		} else {

@@ -56,6 +56,7 @@ TEST(Downscale, RefusesOtherTypesAndFactors)
 TEST(Downscale, EqualsOpenCvsAreaResizeOnRealFrames)
 {
 	int frames = 0;
+	RowPool pool(3);
 	test::for_eval_frames({0, 40}, [&](const std::string &clip, int index, const cv::Mat &bgr) {
 		// Cut to multiples of 12, so that 2, 3 and 4 divide them; the view starts off
 		// the first pixel.
@@ -66,8 +67,10 @@ TEST(Downscale, EqualsOpenCvsAreaResizeOnRealFrames)
 		cv::cvtColor(whole, grey, cv::COLOR_BGR2GRAY);
 		for (const cv::Mat &img : {whole, grey, view})
 			for (int k : {2, 3, 4}) {
-				cv::Mat ours, theirs;
+				cv::Mat ours, theirs, banded;
 				ASSERT_TRUE(area_downscale(img, k, ours));
+				ASSERT_TRUE(area_downscale(img, k, banded, &pool));
+				EXPECT_EQ(cv::norm(ours, banded, cv::NORM_INF), 0);
 				cv::resize(img, theirs, cv::Size(img.cols / k, img.rows / k), 0, 0,
 					   cv::INTER_AREA);
 				ASSERT_EQ(ours.size(), theirs.size());

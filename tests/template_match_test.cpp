@@ -49,11 +49,12 @@ TEST(TemplateMatch, ScoresByHand)
 	// score -2 / sqrt(5 * 44).
 	const cv::Mat image = (cv::Mat_<uchar>(2, 3) << 2, 4, 0, 6, 8, 0);
 	const cv::Mat templ = (cv::Mat_<uchar>(2, 2) << 1, 2, 3, 4);
+	TemplateMatcher matcher;
 	TemplateMatch m;
-	ASSERT_TRUE(best_template_match(image, templ, m));
+	ASSERT_TRUE(matcher.best(image, templ, m));
 	EXPECT_DOUBLE_EQ(m.score, 1.0);
 	EXPECT_EQ(m.at, cv::Point(0, 0));
-	ASSERT_TRUE(best_template_match(image(cv::Rect(1, 0, 2, 2)), templ, m));
+	ASSERT_TRUE(matcher.best(image(cv::Rect(1, 0, 2, 2)), templ, m));
 	EXPECT_DOUBLE_EQ(m.score, -2.0 / std::sqrt(5.0 * 44.0));
 }
 
@@ -61,15 +62,16 @@ TEST(TemplateMatch, FlatScoresZeroAndBadShapesAreRefused)
 {
 	const cv::Mat flat(5, 5, CV_8U, cv::Scalar(9));
 	const cv::Mat templ = (cv::Mat_<uchar>(2, 2) << 1, 2, 3, 4);
+	TemplateMatcher matcher;
 	TemplateMatch m;
-	ASSERT_TRUE(best_template_match(flat, templ, m));
+	ASSERT_TRUE(matcher.best(flat, templ, m));
 	EXPECT_EQ(m.score, 0.0);
 	EXPECT_EQ(m.at, cv::Point(0, 0)); // the first placement of a tie
-	ASSERT_TRUE(best_template_match(templ, cv::Mat(1, 2, CV_8U, cv::Scalar(3)), m));
+	ASSERT_TRUE(matcher.best(templ, cv::Mat(1, 2, CV_8U, cv::Scalar(3)), m));
 	EXPECT_EQ(m.score, 1.0);
-	EXPECT_FALSE(best_template_match(templ, flat, m));
-	EXPECT_FALSE(best_template_match(flat, cv::Mat(), m));
-	EXPECT_FALSE(best_template_match(cv::Mat(5, 5, CV_8UC3), templ, m));
+	EXPECT_FALSE(matcher.best(templ, flat, m));
+	EXPECT_FALSE(matcher.best(flat, cv::Mat(), m));
+	EXPECT_FALSE(matcher.best(cv::Mat(5, 5, CV_8UC3), templ, m));
 }
 
 // Grey hand-sized patches of real frames, searched for near where they were cut (as the
@@ -80,6 +82,7 @@ TEST(TemplateMatch, AgreesWithOpenCvOnRealFrames)
 {
 	int compared = 0;
 	std::mt19937 rng(3);
+	TemplateMatcher matcher(64); // grows for the wider windows
 	test::for_eval_frames({10, 60}, [&](const std::string &clip, int index,
 					    const cv::Mat &bgr) {
 		cv::Mat grey;
@@ -97,7 +100,7 @@ TEST(TemplateMatch, AgreesWithOpenCvOnRealFrames)
 						      2 * size + 3);
 				const cv::Mat img = noisy(window);
 				TemplateMatch ours;
-				ASSERT_TRUE(best_template_match(img, templ, ours));
+				ASSERT_TRUE(matcher.best(img, templ, ours));
 				cv::Mat scores;
 				cv::matchTemplate(img, templ, scores, cv::TM_CCOEFF_NORMED);
 				double best;

@@ -4,15 +4,17 @@
 // call. tests/downscale_test.cpp compares the two on real frames.
 #pragma once
 
+#include "handtrack/row_pool.hpp"
+
 #include <opencv2/core.hpp>
 
 namespace handtrack
 {
 
 // src: CV_8UC1 or CV_8UC3, its width and height multiples of factor (1 to 64). dst is
-// made (src.cols / factor) x (src.rows / factor). Returns false, touching nothing,
-// otherwise.
-bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst);
+// made (src.cols / factor) x (src.rows / factor); pool, when given, runs bands of its rows.
+// Returns false, touching nothing, otherwise.
+bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool = nullptr);
 
 // The whole factor that maps width from onto width to, with the height following
 // (as the tracker's processing_width does), or 0 when there is none.

@@ -7,6 +7,7 @@
 #include "handtrack/association.hpp"
 #include "handtrack/config.hpp"
 #include "handtrack/face_zone.hpp"
+#include "handtrack/template_match.hpp"
 
 #include <array>
 #include <optional>
@@ -97,6 +98,7 @@ private:
 			    cv::Point2d &centre);
 	void keep_template(Hand &h, const cv::Mat &grey);
 	cv::Mat match_scores_;
+	TemplateMatcher matcher_;
 	// The hand end of the pixels of cluster c that go to hand i.
 	bool hand_end(int i, const Cluster &c, const cv::Mat &labels, const Ellipse &all,
 		      const std::array<std::optional<Ellipse>, 2> &predicted, bool shared,
