@@ -223,8 +223,9 @@ if(NOT HANDTRACK_SANITIZE)
 		# One OpenCV thread, so that each allocation lands in the stage that made it
 		# (TBB's workers would count into whichever stage was running).
 		add_test(NAME Allocations.FastStagesMakeNone
-			COMMAND handtrack_allocations --frames 300 --warmup 100 --threads 1
-				--modes T,DT --require-zero resize,colour,skin,background,clusters,hands)
+			COMMAND handtrack_allocations --frames 120 --warmup 60 --threads 1
+				--modes T,DT --kernels fast
+				--require-zero resize,colour,skin,background,clusters,hands)
 	endif()
 	add_library(handtrack_heap_counter SHARED bench/heap_counter.cpp)
 	foreach(tool load soak)

@@ -4,7 +4,7 @@
 // holds them to; face detection (OpenCV's cascade) and, in DTL, SIFT and FLANN still
 // allocate inside OpenCV.
 //   handtrack_allocations [--frames N] [--warmup N] [--size WxH] [--scene NAME] [--threads N]
-//                         [--modes T,DT,DTL] [--require-zero STAGE,...]
+//                         [--modes T,DT,DTL] [--kernels fast,reference] [--require-zero STAGE,...]
 // --require-zero: exit 1 unless each named stage of the fast kernels made no allocation in
 // any mode run.
 #include "heap_counter.hpp"
@@ -57,7 +57,7 @@ int main(int argc, char **argv)
 	long frames = 1000, warmup = 100;
 	std::string size_text = "640x480", scene_name = "crossing";
 	int threads = -1;
-	std::string modes_text = "T,DT,DTL", require_text;
+	std::string modes_text = "T,DT,DTL", kernels_text = "fast,reference", require_text;
 	for (int i = 1; i + 1 < argc; i += 2) {
 		const std::string k = argv[i], v = argv[i + 1];
 		if (k == "--frames")
@@ -72,6 +72,8 @@ int main(int argc, char **argv)
 			threads = std::atoi(v.c_str());
 		else if (k == "--modes")
 			modes_text = v;
+		else if (k == "--kernels")
+			kernels_text = v;
 		else if (k == "--require-zero")
 			require_text = v;
 		else {
@@ -96,6 +98,16 @@ int main(int argc, char **argv)
 			return 2;
 		}
 		modes.push_back(mode);
+	}
+	std::vector<Kernels> kernel_list;
+	for (const std::string &k : split_list(kernels_text)) {
+		if (k != "fast" && k != "reference") {
+			std::fprintf(stderr,
+				     "handtrack_allocations: --kernels: unknown kernels %s\n",
+				     k.c_str());
+			return 2;
+		}
+		kernel_list.push_back(k == "fast" ? Kernels::Fast : Kernels::Reference);
 	}
 	std::vector<int> required;
 	for (const std::string &name : split_list(require_text)) {
@@ -125,7 +137,7 @@ int main(int argc, char **argv)
 	cv::Mat bgr;
 	SceneTruth truth;
 	for (Mode mode : modes) {
-		for (Kernels kernels : {Kernels::Fast, Kernels::Reference}) {
+		for (Kernels kernels : kernel_list) {
 			Config c = Config::defaults();
 			c.mode = mode;
 			c.kernels = kernels;

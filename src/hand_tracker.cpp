@@ -61,7 +61,13 @@ bool HandTracker::needs_repair(Side s, const Association &a) const
 void HandTracker::cluster_hull(const Cluster &c, const cv::Mat &labels,
 			       std::vector<cv::Point> &hull, std::vector<cv::Point> &scratch)
 {
-	// The hull of a set equals the hull of its row extremes.
+	// The hull of a set equals the hull of its row extremes: at most two points a row, so
+	// room for two a row of the frame, taken once, keeps both vectors from growing later.
+	const size_t most = 2 * size_t(labels.rows);
+	if (scratch.capacity() < most)
+		scratch.reserve(most);
+	if (hull.capacity() < most)
+		hull.reserve(most);
 	scratch.clear();
 	for (int y = c.box.y; y < c.box.y + c.box.height; ++y) {
 		const int *l = labels.ptr<int>(y);
