@@ -2,8 +2,11 @@
 // preset: 30 hue bins over 0..180 (6 hue values a bin), 32 saturation bins
 // over 0..256 (8 a bin), disc radius 0.2 x face width, threshold 200, no
 // smoothing and no Bayes ratio. Bins below are worked out as h / 6, s / 8.
+#include "handtrack/colour_bins.hpp"
 #include "handtrack/config.hpp"
 #include "handtrack/skin_model.hpp"
+
+#include "test_data.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -277,4 +280,46 @@ TEST(SkinModelTest, RelearningReplacesModel)
 	EXPECT_FLOAT_EQ(model.histogram().at<float>(16, 6), 255.0f);
 	EXPECT_FLOAT_EQ(model.histogram().at<float>(2, 25), 0.0f);
 	EXPECT_FLOAT_EQ(model.histogram().at<float>(5, 12), 0.0f);
+}
+
+// The fast kernels' histogram arithmetic (loops over buffers made at construction) against
+// the reference's (cv::GaussianBlur, matrix expressions), with the default preset's blur,
+// Bayes ratio and model update, over real frames: the same histogram to float rounding,
+// and the same probability and mask images.
+TEST(SkinModelTest, FastHistogramArithmeticAgreesWithTheReference)
+{
+	const SkinConfig skin = Config::defaults().skin;
+	ASSERT_GT(skin.histogram_blur_sigma, 0.0);
+	ASSERT_TRUE(skin.background_ratio);
+	SkinModel fast(skin, handtrack::Kernels::Fast), reference(skin);
+	handtrack::ColourBinner binner(handtrack::SkinBinning::from(skin), cv::Size(640, 480));
+	std::vector<std::int32_t> counts(size_t(binner.binning().bin_count()));
+	int frames = 0;
+	handtrack::test::for_eval_frames({0, 10, 20, 30}, [&](const std::string &clip, int index,
+							      const cv::Mat &bgr) {
+		cv::Mat small, grey, bins;
+		cv::resize(bgr, small, cv::Size(320, bgr.rows * 320 / bgr.cols), 0, 0,
+			   cv::INTER_AREA);
+		ASSERT_TRUE(binner.convert(small, grey, bins, counts));
+		// A box in the upper middle, where the eval clips' faces are.
+		const cv::Rect face(small.cols / 2 - 30, small.rows / 8, 60, 70);
+		fast.learn_bins(bins, face);
+		reference.learn_bins(bins, face);
+		fast.observe_counts(counts);
+		reference.observe_counts(counts);
+		ASSERT_EQ(fast.ready(), reference.ready());
+		if (!fast.ready())
+			return;
+		EXPECT_LE(cv::norm(fast.histogram(), reference.histogram(), cv::NORM_INF), 1e-3)
+			<< clip << " frame " << index;
+		cv::Mat fp, fm, rp, rm;
+		fast.segment_bins(bins, fp, fm);
+		reference.segment_bins(bins, rp, rm);
+		EXPECT_EQ(cv::norm(fp, rp, cv::NORM_INF), 0) << clip << " frame " << index;
+		EXPECT_EQ(cv::norm(fm, rm, cv::NORM_INF), 0) << clip << " frame " << index;
+		++frames;
+	});
+	if (frames == 0)
+		GTEST_SKIP() << "no eval clips under " << handtrack::test::data_dir()
+			     << "/eval/clips";
 }
