@@ -1,5 +1,6 @@
 #include "handtrack/hand_tracker.hpp"
 
+#include "handtrack/convex_hull.hpp"
 #include "handtrack/template_match.hpp"
 
 #include <opencv2/imgproc.hpp>
@@ -59,16 +60,18 @@ bool HandTracker::needs_repair(Side s, const Association &a) const
 }
 
 void HandTracker::cluster_hull(const Cluster &c, const cv::Mat &labels,
-			       std::vector<cv::Point> &hull, std::vector<cv::Point> &scratch)
+			       std::vector<cv::Point> &hull)
 {
 	// The hull of a set equals the hull of its row extremes: at most two points a row, so
-	// room for two a row of the frame, taken once, keeps both vectors from growing later.
+	// room for two a row of the frame, taken once, keeps the vectors from growing later.
 	const size_t most = 2 * size_t(labels.rows);
-	if (scratch.capacity() < most)
-		scratch.reserve(most);
+	if (scratch_.capacity() < most)
+		scratch_.reserve(most);
 	if (hull.capacity() < most)
 		hull.reserve(most);
-	scratch.clear();
+	if (hull_work_.capacity() < 2 * most)
+		hull_work_.reserve(2 * most);
+	scratch_.clear();
 	for (int y = c.box.y; y < c.box.y + c.box.height; ++y) {
 		const int *l = labels.ptr<int>(y);
 		int first = -1, last = -1;
@@ -80,14 +83,17 @@ void HandTracker::cluster_hull(const Cluster &c, const cv::Mat &labels,
 			}
 		}
 		if (first >= 0) {
-			scratch.emplace_back(first, y);
+			scratch_.emplace_back(first, y);
 			if (last != first)
-				scratch.emplace_back(last, y);
+				scratch_.emplace_back(last, y);
 		}
 	}
+	// cv::convexHull takes its work buffers from the heap past about 130 points.
+	if (kernels_ == Kernels::Fast && convex_hull_of_rows(scratch_, hull, hull_work_))
+		return;
 	hull.clear();
-	if (!scratch.empty())
-		cv::convexHull(scratch, hull);
+	if (!scratch_.empty())
+		cv::convexHull(scratch_, hull);
 }
 
 void HandTracker::start(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels)
@@ -101,7 +107,7 @@ void HandTracker::start(Hand &h, const Ellipse &e, const Cluster &c, const cv::M
 	h.history = 1;
 	h.missed = 0;
 	h.started_now = true;
-	cluster_hull(c, labels, h.hull, scratch_);
+	cluster_hull(c, labels, h.hull);
 }
 
 void HandTracker::start_on(Side s, const Cluster &c, const cv::Mat &labels)
@@ -117,7 +123,7 @@ void HandTracker::take(Hand &h, const Ellipse &e, const Cluster &c, const cv::Ma
 	h.prev[0] = {e.cx, e.cy};
 	++h.history;
 	h.missed = 0;
-	cluster_hull(c, labels, h.hull, scratch_);
+	cluster_hull(c, labels, h.hull);
 }
 
 std::array<int, 2> HandTracker::initial_assignment(const std::vector<Cluster> &clusters,

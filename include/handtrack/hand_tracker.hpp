@@ -110,13 +110,13 @@ private:
 				 const FaceZone *face, const std::vector<int> *moving,
 				 const std::vector<float> *hand_scores);
 	void take(Hand &h, const Ellipse &e, const Cluster &c, const cv::Mat &labels);
-	static void cluster_hull(const Cluster &c, const cv::Mat &labels,
-				 std::vector<cv::Point> &hull, std::vector<cv::Point> &scratch);
+	void cluster_hull(const Cluster &c, const cv::Mat &labels, std::vector<cv::Point> &hull);
 
 	TrackingConfig config_;
 	Kernels kernels_;
 	std::array<Hand, 2> hands_;
 	std::vector<cv::Point> scratch_;
+	std::vector<int> hull_work_;
 };
 
 } // namespace handtrack
