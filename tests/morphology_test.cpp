@@ -38,7 +38,9 @@ TEST(Morphology, EveryShapeAndSizeIsOpenCvsResult)
 	for (int shape : {cv::MORPH_RECT, cv::MORPH_ELLIPSE, cv::MORPH_CROSS}) {
 		for (const cv::Size k :
 		     {cv::Size(1, 1), cv::Size(3, 3), cv::Size(5, 5), cv::Size(7, 7),
-		      cv::Size(11, 11), cv::Size(2, 4), cv::Size(6, 3), cv::Size(9, 5)}) {
+		      cv::Size(11, 11), cv::Size(2, 4), cv::Size(6, 3), cv::Size(9, 5),
+		      // rows wider than kDirectWidth (16): the running extremes
+		      cv::Size(17, 3), cv::Size(21, 21)}) {
 			const cv::Mat element = cv::getStructuringElement(shape, k);
 			Morphology m(element);
 			ASSERT_TRUE(m.valid()) << shape << " " << k;
@@ -66,7 +68,7 @@ TEST(Morphology, EveryShapeAndSizeIsOpenCvsResult)
 			}
 		}
 	}
-	EXPECT_EQ(checked, 3 * 8 * 6 * 2);
+	EXPECT_EQ(checked, 3 * 10 * 6 * 2);
 }
 
 TEST(Morphology, InPlaceAndIntoTheSameBufferEachTime)

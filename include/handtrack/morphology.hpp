@@ -5,8 +5,9 @@
 // wins (tests/morphology_test.cpp checks every pixel against OpenCV).
 //
 // Inputs: a CV_8UC1 image. Outputs: dst, created at the image's size. State: the element's
-// runs and row scratch. Cost: per row and run, three passes over the row (van Herk/Gil-Werman
-// running extremes, so independent of the element's width). Why not OpenCV: cv::morphologyEx
+// runs and row scratch. Cost: per row and run, a vector pass per column of a narrow run, or
+// three passes over the row for a wide one (van Herk/Gil-Werman running extremes, independent
+// of its width). Why not OpenCV: cv::morphologyEx
 // builds a filter engine on every call, about 11 heap allocations per dilation or erosion;
 // this allocates only when an image is larger than any before.
 #pragma once
@@ -38,12 +39,22 @@ private:
 		int dy, x0, x1;
 	};
 	template <bool Max> void apply(const cv::Mat &src, cv::Mat &dst);
-	template <bool Max> void row_extreme(const std::uint8_t *row, int width, const Run &run);
+	// Into dst, made and apart from src: every run at most kDirectWidth wide, or not.
+	template <bool Max> void apply_narrow(const cv::Mat &src, cv::Mat &dst);
+	template <bool Max> void apply_wide(const cv::Mat &src, cv::Mat &dst);
+	template <bool Max>
+	void row_extreme(const std::uint8_t *row, int width, const Run &run, std::uint8_t *out);
+	// Runs up to this wide take each window's extreme directly, wider ones van Herk/Gil-Werman.
+	static constexpr int kDirectWidth = 16;
 
 	std::vector<Run> runs_;
 	int min_x0_ = 0, max_x1_ = 0;
-	std::vector<std::uint8_t> padded_, prefix_, suffix_, window_;
-	cv::Mat result_, between_; // the output before it reaches dst; open/close's middle
+	bool narrow_ = true;
+	// apply_narrow's pixels of the element inside the image, for the output row at hand.
+	std::vector<const std::uint8_t *> taps_;
+	std::vector<int> tap_offsets_;
+	std::vector<std::uint8_t> padded_, prefix_, suffix_;
+	cv::Mat result_, between_; // the output when dst overlaps src; open/close's middle
 };
 
 } // namespace handtrack
