@@ -1,5 +1,7 @@
 #include "handtrack/downscale.hpp"
 
+#include <opencv2/core/hal/intrin.hpp>
+
 #include <cstdint>
 
 namespace handtrack
@@ -8,11 +10,10 @@ namespace handtrack
 namespace
 {
 
-// Factor 0: the factor comes at run time; otherwise the compiler unrolls the block.
-template <int Channels, int Factor>
-void downscale(const cv::Mat &src, int factor, cv::Mat &dst, int begin, int end)
+// Any factor but 2 (halve, below).
+template <int Channels> void downscale(const cv::Mat &src, int f, cv::Mat &dst, int begin, int end)
 {
-	const int f = Factor ? Factor : factor, area = f * f;
+	const int area = f * f;
 	const int cols = dst.cols; // a local: byte stores could alias dst's fields
 	for (int y = begin; y < end; ++y) {
 		uchar *out = dst.ptr<uchar>(y);
@@ -25,19 +26,83 @@ void downscale(const cv::Mat &src, int factor, cv::Mat &dst, int begin, int end)
 					for (int dx = 0; dx < f; ++dx)
 						sum += in[dx * Channels];
 				}
-				// INTER_AREA's own rounding: halves up at factor 2 (its vector
-				// path), otherwise the float mean rounded half to even.
+				// INTER_AREA's rounding beyond factor 2: the float mean, half to
+				// even.
 				out[x * Channels + c] =
-					f == 2 ? uchar((sum + 2) >> 2)
-					       : cv::saturate_cast<uchar>(float(sum) *
-									  (1.f / float(area)));
+					cv::saturate_cast<uchar>(float(sum) * (1.f / float(area)));
+			}
+	}
+}
+
+#if CV_SIMD
+// Factor 2 with the baseline's universal intrinsics (SSE2, NEON on arm64), exactly the scalar
+// (sum + 2) >> 2: a pixel pair read as one 16-bit lane gives the even pixel in its low byte
+// and the odd one in its high byte, so the pair sums need no shuffle. Returns the first
+// output column left to the scalar loop.
+int halve_row_vector(const uchar *top, const uchar *bottom, uchar *out, int cols, int channels)
+{
+	using namespace cv;
+	constexpr int lanes = v_uint8::nlanes; // outputs per channel per step
+	const v_uint16 low = vx_setall_u16(0xff), two = vx_setall_u16(2);
+	// The four pixels of lanes / 2 output values from two vectors of pixel pairs a row.
+	auto half = [&](const v_uint8 &a, const v_uint8 &b) {
+		const v_uint16 p = v_reinterpret_as_u16(a), q = v_reinterpret_as_u16(b);
+		const v_uint16 sum = (p & low) + (p >> 8) + (q & low) + (q >> 8);
+		return (sum + two) >> 2;
+	};
+	auto means = [&](const v_uint8 &a0, const v_uint8 &a1, const v_uint8 &b0,
+			 const v_uint8 &b1) { return v_pack(half(a0, b0), half(a1, b1)); };
+	int x = 0;
+	if (channels == 1) {
+		for (; x <= cols - lanes; x += lanes) {
+			const uchar *t = top + 2 * x, *b = bottom + 2 * x;
+			v_store(out + x, means(vx_load(t), vx_load(t + lanes), vx_load(b),
+					       vx_load(b + lanes)));
+		}
+	} else {
+		for (; x <= cols - lanes; x += lanes) {
+			const uchar *t = top + 6 * x, *b = bottom + 6 * x;
+			v_uint8 tb0, tg0, tr0, tb1, tg1, tr1, bb0, bg0, br0, bb1, bg1, br1;
+			v_load_deinterleave(t, tb0, tg0, tr0);
+			v_load_deinterleave(t + 3 * lanes, tb1, tg1, tr1);
+			v_load_deinterleave(b, bb0, bg0, br0);
+			v_load_deinterleave(b + 3 * lanes, bb1, bg1, br1);
+			v_store_interleave(out + 3 * x, means(tb0, tb1, bb0, bb1),
+					   means(tg0, tg1, bg0, bg1), means(tr0, tr1, br0, br1));
+		}
+	}
+	return x;
+}
+#endif
+
+// Factor 2, rows [begin, end): vectors where the build has them, then the scalar loop, halves
+// rounded up as INTER_AREA's own vector path for factor 2 rounds them.
+template <int Channels>
+void halve(const cv::Mat &src, cv::Mat &dst, int begin, int end, bool scalar_only)
+{
+	const int cols = dst.cols;
+	for (int y = begin; y < end; ++y) {
+		const uchar *top = src.ptr<uchar>(2 * y), *bottom = src.ptr<uchar>(2 * y + 1);
+		uchar *out = dst.ptr<uchar>(y);
+		int x = 0;
+#if CV_SIMD
+		if (!scalar_only)
+			x = halve_row_vector(top, bottom, out, cols, Channels);
+#endif
+		for (; x < cols; ++x)
+			for (int c = 0; c < Channels; ++c) {
+				const int i = 2 * x * Channels + c;
+				out[x * Channels + c] =
+					uchar((top[i] + top[i + Channels] + bottom[i] +
+					       bottom[i + Channels] + 2) >>
+					      2);
 			}
 	}
 }
 
 } // namespace
 
-bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool)
+bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool, bool scalar_only)
 {
 	if ((src.type() != CV_8UC1 && src.type() != CV_8UC3) || factor < 1 || factor > 64 ||
 	    src.cols < factor || src.rows < factor || src.cols % factor || src.rows % factor)
@@ -46,11 +111,11 @@ bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool)
 	const bool colour = src.channels() == 3;
 	auto body = [&](int, int begin, int end) {
 		if (factor == 2)
-			colour ? downscale<3, 2>(src, factor, dst, begin, end)
-			       : downscale<1, 2>(src, factor, dst, begin, end);
+			colour ? halve<3>(src, dst, begin, end, scalar_only)
+			       : halve<1>(src, dst, begin, end, scalar_only);
 		else
-			colour ? downscale<3, 0>(src, factor, dst, begin, end)
-			       : downscale<1, 0>(src, factor, dst, begin, end);
+			colour ? downscale<3>(src, factor, dst, begin, end)
+			       : downscale<1>(src, factor, dst, begin, end);
 	};
 	if (pool)
 		pool->run(dst.rows, body);

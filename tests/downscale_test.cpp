@@ -53,6 +53,31 @@ TEST(Downscale, RefusesOtherTypesAndFactors)
 
 // The pixels cv::resize gives with INTER_AREA at a whole factor, on real frames in colour
 // and grey, at factors 2, 3 and 4, whole and through a view.
+// Factor 2's vector path against the scalar loop, its oracle: every width from 2 to 200
+// pixels (the vector steps and the scalar tail after them), grey and colour, random bytes and
+// all-255 blocks (the largest sums), views with padded rows.
+TEST(Downscale, VectorHalvingIsTheScalarLoopsBytes)
+{
+	cv::RNG rng(2);
+	int compared = 0;
+	for (int type : {CV_8UC1, CV_8UC3})
+		for (int cols = 2; cols <= 200; cols += 2) {
+			cv::Mat parent(8, cols + 6, type);
+			rng.fill(parent, cv::RNG::UNIFORM, 0, 256);
+			parent.row(2).setTo(cv::Scalar::all(255));
+			parent.row(3).setTo(cv::Scalar::all(255));
+			const cv::Mat img = parent(cv::Rect(3, 0, cols, 8));
+			cv::Mat vector, scalar;
+			ASSERT_TRUE(area_downscale(img, 2, vector));
+			ASSERT_TRUE(area_downscale(img, 2, scalar, nullptr, true));
+			ASSERT_EQ(cv::norm(vector, scalar, cv::NORM_INF), 0)
+				<< cols << " type " << type;
+			EXPECT_EQ(vector.at<uchar>(1, 0), 255);
+			++compared;
+		}
+	EXPECT_EQ(compared, 200);
+}
+
 TEST(Downscale, EqualsOpenCvsAreaResizeOnRealFrames)
 {
 	int frames = 0;
@@ -71,6 +96,9 @@ TEST(Downscale, EqualsOpenCvsAreaResizeOnRealFrames)
 				ASSERT_TRUE(area_downscale(img, k, ours));
 				ASSERT_TRUE(area_downscale(img, k, banded, &pool));
 				EXPECT_EQ(cv::norm(ours, banded, cv::NORM_INF), 0);
+				cv::Mat scalar;
+				ASSERT_TRUE(area_downscale(img, k, scalar, nullptr, true));
+				EXPECT_EQ(cv::norm(ours, scalar, cv::NORM_INF), 0);
 				cv::resize(img, theirs, cv::Size(img.cols / k, img.rows / k), 0, 0,
 					   cv::INTER_AREA);
 				ASSERT_EQ(ours.size(), theirs.size());

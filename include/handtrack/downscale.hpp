@@ -13,8 +13,10 @@ namespace handtrack
 
 // src: CV_8UC1 or CV_8UC3, its width and height multiples of factor (1 to 64). dst is
 // made (src.cols / factor) x (src.rows / factor); pool, when given, runs bands of its rows.
-// Returns false, touching nothing, otherwise.
-bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool = nullptr);
+// Returns false, touching nothing, otherwise. Factor 2 runs on vectors where the build has
+// them (SSE2, NEON on arm64); scalar_only takes the scalar loop, the tests' oracle for them.
+bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool = nullptr,
+		    bool scalar_only = false);
 
 // The whole factor that maps width from onto width to, with the height following
 // (as the tracker's processing_width does), or 0 when there is none.
