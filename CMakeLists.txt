@@ -245,7 +245,8 @@ if(benchmark_FOUND)
 	# bench/ccl_bench.cpp takes its real masks from tests/test_data.hpp.
 	target_include_directories(handtrack_bench PRIVATE tests)
 	target_compile_definitions(handtrack_bench PRIVATE HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-	target_sources(handtrack_bench PRIVATE bench/colour_bench.cpp bench/morphology_bench.cpp)
+	target_sources(handtrack_bench PRIVATE bench/colour_bench.cpp bench/morphology_bench.cpp
+	bench/template_match_bench.cpp)
 endif()
 
 # Installation: the daemon and the tool, and what they load at run time beside them
