@@ -75,6 +75,10 @@ target_compile_definitions(handtrack PUBLIC HANDTRACK_VERSION="${PROJECT_VERSION
 	HANDTRACK_DEFAULT_MODEL="${CMAKE_SOURCE_DIR}/models/hand_detector.yml.gz"
 	HANDTRACK_DEFAULT_PROFILES="${CMAKE_SOURCE_DIR}/profiles/profiles.json")
 
+# The Haar cascade repeats OpenCV's float and double expressions one rounding at a time, to
+# give its rectangles exactly: no fused multiply-add, whatever the target's default.
+set_source_files_properties(src/haar_cascade.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+
 # LBP kernels: one generic source (src/simd/lbp_kernel.hpp) compiled once per
 # instruction set; src/lbp.cpp picks one at run time.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
@@ -245,7 +249,7 @@ if(benchmark_FOUND)
 	# bench/ccl_bench.cpp takes its real masks from tests/test_data.hpp.
 	target_include_directories(handtrack_bench PRIVATE tests)
 	target_compile_definitions(handtrack_bench PRIVATE HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-	target_sources(handtrack_bench PRIVATE bench/colour_bench.cpp)
+	target_sources(handtrack_bench PRIVATE bench/colour_bench.cpp bench/cascade_bench.cpp)
 endif()
 
 # Installation: the daemon and the tool, and what they load at run time beside them

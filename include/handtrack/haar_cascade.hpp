@@ -1,0 +1,100 @@
+// A Viola-Jones detector for OpenCV's stump-based Haar cascades (the face stage's
+// haarcascade_frontalface_default.xml) that gives the rectangles of
+// cv::CascadeClassifier::detectMultiScale(grey, out, scale_factor, min_neighbors, 0,
+// min_size, max_size) of OpenCV 4.6 exactly, without its heap traffic: OpenCV resizes into
+// new buffers per scale, grows its candidate and grouping vectors and starts thread-pool
+// tasks on every call (about 26 allocations a frame); here every buffer is sized once, for
+// the largest image seen, and a later call on an image no larger allocates nothing.
+//
+// Exact because each step is OpenCV's arithmetic: the same scale list (float factors, the
+// nearest size when none fits min/max), the bilinear resize of INTER_LINEAR_EXACT in 8.8
+// fixed point, 32-bit integral images (the squares wrap modulo 2^32 as OpenCV's int
+// sums do; a window's difference is exact), the variance gate on the 22x22 inner
+// rectangle, float feature sums and stump thresholds, double stage sums, the same window
+// steps and skip, then groupRectangles' partition, rounding and inner-rectangle filter.
+// tests/haar_cascade_test.cpp compares the rectangles with OpenCV's on real frames.
+//
+// One object is not safe to call from two threads at once (it keeps its scratch).
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace handtrack
+{
+
+class HaarCascade
+{
+public:
+	// False (with *error) when the file cannot be read or holds something other than a
+	// BOOST cascade of HAAR stumps without tilted features.
+	bool load(const std::string &path, std::string *error = nullptr);
+	bool empty() const { return stages_.empty(); }
+	cv::Size window() const { return window_; }
+
+	// Sizes the scratch for grey images up to max_size (detect grows it when needed).
+	void reserve(cv::Size max_size);
+
+	// grey: CV_8UC1, a view of a larger Mat too. max_size 0x0: the image's size. The order
+	// of the rectangles is OpenCV's with one thread (cv::setNumThreads(1)); with more, its
+	// order varies and only the set is the same.
+	void detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double scale_factor,
+		    int min_neighbors, cv::Size min_size = cv::Size(),
+		    cv::Size max_size = cv::Size());
+
+private:
+	struct Stump {
+		int feature;
+		float threshold, left, right;
+	};
+	struct Stage {
+		int first, count;
+		float threshold;
+	};
+	struct Feature {
+		cv::Rect rect[3];
+		float weight[3];
+	};
+	// A feature's rectangles as offsets into the integral image (rows of stride_).
+	struct Offsets {
+		int o[3][4];
+		float weight[3];
+	};
+
+	void set_stride(int stride);
+	int scan(float scale, cv::Size scaled, int row_end);
+	int window_result(const std::int32_t *sum, const std::uint32_t *sq) const;
+	void group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out);
+
+	cv::Size window_;
+	std::vector<Stage> stages_;
+	std::vector<Stump> stumps_;
+	std::vector<Feature> features_;
+	std::vector<Offsets> offsets_; // one per stump, in stump order
+	int norm_[4] = {};             // the variance rectangle's offsets
+	double norm_area_ = 0.0;
+
+	// Scratch.
+	cv::Size capacity_;
+	int stride_ = 0;
+	std::vector<float> scales_;
+	std::vector<std::uint8_t> scaled_;
+	std::vector<std::uint16_t> rows_;
+	std::vector<int> x_offset_, x_coeff_;
+	std::vector<std::int32_t> sum_;
+	std::vector<std::uint32_t> sq_;
+	std::vector<cv::Rect> candidates_;
+	std::vector<int> parent_, rank_, label_, count_;
+	std::vector<cv::Rect> totals_;
+};
+
+// cv::resize(src, dst, size, 0, 0, cv::INTER_LINEAR_EXACT) for CV_8UC1 into dst, a buffer of
+// size.area() bytes (rows packed), with rows (2 * size.width uint16) and x_offset, x_coeff
+// (2 * size.width ints) as scratch. Exposed for its test.
+void linear_exact_resize(const cv::Mat &src, cv::Size size, std::uint8_t *dst, std::uint16_t *rows,
+			 int *x_offset, int *x_coeff);
+
+} // namespace handtrack

@@ -1,0 +1,544 @@
+#include "handtrack/haar_cascade.hpp"
+
+#include <opencv2/core/persistence.hpp>
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <cstring>
+
+// The float and double expressions below are OpenCV's, one rounding per operation:
+// CMakeLists.txt compiles this file with -ffp-contract=off so that no multiply-add fuses.
+
+namespace handtrack
+{
+
+namespace
+{
+
+// The threshold OpenCV 4.6 subtracts from each stage's (as float) when it loads a cascade.
+constexpr float stage_eps = 1e-5f;
+// OpenCV 4.6 groups with eps 0.2 (detectMultiScale's GROUP_EPS).
+constexpr double group_eps = 0.2;
+
+bool fail(std::string *error, const std::string &what)
+{
+	if (error)
+		*error = what;
+	return false;
+}
+
+// The integral image's four corners of r, in rows of stride (top-left, top-right,
+// bottom-left, bottom-right).
+void corners(const cv::Rect &r, int stride, int o[4])
+{
+	o[0] = r.y * stride + r.x;
+	o[1] = r.y * stride + r.x + r.width;
+	o[2] = (r.y + r.height) * stride + r.x;
+	o[3] = (r.y + r.height) * stride + r.x + r.width;
+}
+
+template <class T> inline T rect_sum(const T *p, const int o[4])
+{
+	return T(p[o[0]] - p[o[1]] - p[o[2]] + p[o[3]]);
+}
+
+// One horizontal pass of the exact bilinear resize: 8.8 fixed point, as OpenCV's
+// ufixedpoint16 rows; left of min_x the first pixel, from max_x the last offset's.
+void resize_row(const std::uint8_t *s, int dw, int min_x, int max_x, const int *xo, const int *xc,
+		std::uint16_t *r)
+{
+	int x = 0;
+	const std::uint16_t first = std::uint16_t(s[0] << 8);
+	for (; x < min_x; ++x)
+		r[x] = first;
+	for (; x < max_x; ++x) {
+		const int c1 = xc[x];
+		const std::uint8_t *p = s + xo[x];
+		r[x] = std::uint16_t((256 - c1) * p[0] + c1 * p[1]);
+	}
+	if (x < dw) {
+		const std::uint16_t last = std::uint16_t(s[xo[dw - 1]] << 8);
+		for (; x < dw; ++x)
+			r[x] = last;
+	}
+}
+
+// Where output position val samples the source (OpenCV's interpolationLinear with
+// softdouble, which is IEEE double arithmetic): offset and weight of the second pixel
+// in 1/256, or a border side.
+enum class Side { left, inside, right };
+Side linear_coeff(double scale, int val, int srcsize, int &offset, int &c1)
+{
+	const double f = scale * (double(val) + 0.5) - 0.5;
+	const int i = int(std::floor(f));
+	if (i < 0 || srcsize <= 1)
+		return Side::left;
+	if (i >= srcsize - 1) {
+		offset = srcsize - 1;
+		return Side::right;
+	}
+	offset = i;
+	c1 = int(std::lrint((f - double(i)) * 256.0));
+	return Side::inside;
+}
+
+// The 2x2 block means INTER_AREA gives at exactly half size, which cv::resize uses for
+// INTER_LINEAR_EXACT at that scale.
+void half_area(const cv::Mat &src, cv::Size size, std::uint8_t *dst)
+{
+	for (int y = 0; y < size.height; ++y) {
+		const std::uint8_t *a = src.ptr<std::uint8_t>(2 * y),
+				   *b = src.ptr<std::uint8_t>(2 * y + 1);
+		std::uint8_t *d = dst + std::size_t(y) * size.width;
+		for (int x = 0; x < size.width; ++x)
+			d[x] = std::uint8_t(
+				(a[2 * x] + a[2 * x + 1] + b[2 * x] + b[2 * x + 1] + 2) >> 2);
+	}
+}
+
+} // namespace
+
+void linear_exact_resize(const cv::Mat &src, cv::Size size, std::uint8_t *dst, std::uint16_t *rows,
+			 int *x_offset, int *x_coeff)
+{
+	const int sw = src.cols, sh = src.rows, dw = size.width, dh = size.height;
+	if (size == src.size()) {
+		for (int y = 0; y < sh; ++y)
+			std::memcpy(dst + std::size_t(y) * dw, src.ptr(y), std::size_t(dw));
+		return;
+	}
+	const double inv_x = double(dw) / sw, inv_y = double(dh) / sh;
+	const double scale_x = 1.0 / inv_x, scale_y = 1.0 / inv_y;
+	const int iscale_x = cvRound(scale_x), iscale_y = cvRound(scale_y);
+	if (std::abs(scale_x - iscale_x) < DBL_EPSILON &&
+	    std::abs(scale_y - iscale_y) < DBL_EPSILON && iscale_x == 2 && iscale_y == 2) {
+		half_area(src, size, dst);
+		return;
+	}
+	int min_x = 0, max_x = dw;
+	for (int x = 0; x < dw; ++x) {
+		switch (linear_coeff(scale_x, x, sw, x_offset[x], x_coeff[x])) {
+		case Side::left:
+			min_x = std::max(min_x, x + 1);
+			break;
+		case Side::right:
+			max_x = std::min(max_x, x);
+			break;
+		case Side::inside:
+			break;
+		}
+	}
+	// Two resized rows, tagged with their source row.
+	std::uint16_t *row[2] = {rows, rows + dw};
+	int tag[2] = {-1, -1};
+	auto resized = [&](int sy) -> const std::uint16_t * {
+		for (int k = 0; k < 2; ++k)
+			if (tag[k] == sy)
+				return row[k];
+		// Replace the one that is not the other needed row (the lower index is older).
+		const int k = tag[0] < tag[1] ? 0 : 1;
+		tag[k] = sy;
+		resize_row(src.ptr<std::uint8_t>(sy), dw, min_x, max_x, x_offset, x_coeff, row[k]);
+		return row[k];
+	};
+	for (int y = 0; y < dh; ++y) {
+		std::uint8_t *d = dst + std::size_t(y) * dw;
+		int oy = 0, c1 = 0;
+		const Side side = linear_coeff(scale_y, y, sh, oy, c1);
+		if (side != Side::inside) {
+			const std::uint16_t *r = resized(side == Side::left ? 0 : sh - 1);
+			for (int x = 0; x < dw; ++x)
+				d[x] = std::uint8_t((r[x] + 128) >> 8);
+			continue;
+		}
+		const std::uint16_t *r0 = resized(oy);
+		const std::uint16_t *r1 = resized(oy + 1);
+		const std::uint32_t c0 = std::uint32_t(256 - c1), cc1 = std::uint32_t(c1);
+		for (int x = 0; x < dw; ++x)
+			d[x] = std::uint8_t((r0[x] * c0 + r1[x] * cc1 + 32768u) >> 16);
+	}
+}
+
+bool HaarCascade::load(const std::string &path, std::string *error)
+{
+	stages_.clear();
+	stumps_.clear();
+	features_.clear();
+	offsets_.clear();
+	stride_ = 0;
+	cv::FileStorage fs;
+	try {
+		if (!fs.open(path, cv::FileStorage::READ))
+			return fail(error, "cannot open cascade '" + path + "'");
+	} catch (const cv::Exception &e) {
+		return fail(error, "cannot read cascade '" + path + "': " + e.what());
+	}
+	const cv::FileNode root = fs.getFirstTopLevelNode();
+	if ((std::string)root["stageType"] != "BOOST" || (std::string)root["featureType"] != "HAAR")
+		return fail(error, "'" + path + "' is not a BOOST cascade of HAAR features");
+	window_ = cv::Size((int)root["width"], (int)root["height"]);
+	if (window_.width <= 2 || window_.height <= 2)
+		return fail(error, "'" + path + "': bad window size");
+	if ((int)root["featureParams"]["maxCatCount"] != 0)
+		return fail(error, "'" + path + "': categorical features are not supported");
+	const cv::FileNode stages = root["stages"];
+	if (stages.empty())
+		return fail(error, "'" + path + "': no stages");
+	for (const cv::FileNode &s : stages) {
+		Stage stage;
+		stage.threshold = (float)s["stageThreshold"] - stage_eps;
+		const cv::FileNode weak = s["weakClassifiers"];
+		if (weak.empty())
+			return fail(error, "'" + path + "': a stage without classifiers");
+		stage.first = int(stumps_.size());
+		stage.count = int(weak.size());
+		for (const cv::FileNode &w : weak) {
+			const cv::FileNode nodes = w["internalNodes"], leaves = w["leafValues"];
+			if (nodes.size() != 4 || leaves.size() != 2)
+				return fail(error, "'" + path + "': only stumps are supported");
+			Stump st;
+			st.feature = (int)nodes[2];
+			st.threshold = (float)nodes[3];
+			st.left = (float)leaves[0];
+			st.right = (float)leaves[1];
+			stumps_.push_back(st);
+		}
+		stages_.push_back(stage);
+	}
+	const cv::FileNode features = root["features"];
+	for (const cv::FileNode &f : features) {
+		if ((int)f["tilted"] != 0) {
+			stages_.clear();
+			return fail(error, "'" + path + "': tilted features are not supported");
+		}
+		Feature feature{};
+		int k = 0;
+		for (const cv::FileNode &r : f["rects"]) {
+			if (k == 3 || r.size() != 5) {
+				stages_.clear();
+				return fail(error,
+					    "'" + path + "': a feature of more than 3 rects");
+			}
+			feature.rect[k] = cv::Rect((int)r[0], (int)r[1], (int)r[2], (int)r[3]);
+			feature.weight[k] = (float)r[4];
+			++k;
+		}
+		features_.push_back(feature);
+	}
+	for (const Stump &st : stumps_)
+		if (st.feature < 0 || st.feature >= int(features_.size())) {
+			stages_.clear();
+			return fail(error, "'" + path + "': a feature index out of range");
+		}
+	norm_area_ = double((window_.width - 2) * (window_.height - 2));
+	return true;
+}
+
+void HaarCascade::set_stride(int stride)
+{
+	stride_ = stride;
+	corners(cv::Rect(1, 1, window_.width - 2, window_.height - 2), stride, norm_);
+	offsets_.resize(stumps_.size());
+	for (std::size_t i = 0; i < stumps_.size(); ++i) {
+		const Feature &f = features_[std::size_t(stumps_[i].feature)];
+		for (int k = 0; k < 3; ++k) {
+			corners(f.rect[k], stride, offsets_[i].o[k]);
+			offsets_[i].weight[k] = f.weight[k];
+		}
+	}
+}
+
+void HaarCascade::reserve(cv::Size max_size)
+{
+	if (max_size.width <= capacity_.width && max_size.height <= capacity_.height)
+		return;
+	capacity_.width = std::max(capacity_.width, max_size.width);
+	capacity_.height = std::max(capacity_.height, max_size.height);
+	const std::size_t w = std::size_t(capacity_.width), h = std::size_t(capacity_.height);
+	scaled_.resize(w * h);
+	rows_.resize(2 * w);
+	x_offset_.resize(w);
+	x_coeff_.resize(w);
+	sum_.resize((w + 1) * (h + 1));
+	sq_.resize((w + 1) * (h + 1));
+	if (!stumps_.empty())
+		set_stride(int(w) + 1);
+	scales_.reserve(256);
+}
+
+// OpenCV's runAt for a window whose integral images start at sum and sq: -1 when the
+// variance gate refuses it, 0 when stage 0 rejects it (the scan then skips a step), minus
+// the rejecting stage otherwise, 1 when every stage accepts it.
+int HaarCascade::window_result(const std::int32_t *sum, const std::uint32_t *sq) const
+{
+	const int s = rect_sum(sum, norm_);
+	const std::uint32_t q = rect_sum(sq, norm_);
+	double nf = norm_area_ * double(q) - double(s) * double(s);
+	if (!(nf > 0.0))
+		return -1;
+	nf = std::sqrt(nf);
+	const float norm = float(1.0 / nf);
+	if (!(norm_area_ * double(norm) < 1e-1))
+		return -1;
+	const Stump *st = stumps_.data();
+	const Offsets *of = offsets_.data();
+	for (std::size_t si = 0; si < stages_.size(); ++si) {
+		const Stage &stage = stages_[si];
+		double t = 0.0;
+		for (int i = 0; i < stage.count; ++i) {
+			const Offsets &o = of[stage.first + i];
+			float v = o.weight[0] * float(rect_sum(sum, o.o[0])) +
+				  o.weight[1] * float(rect_sum(sum, o.o[1]));
+			if (o.weight[2] != 0.0f)
+				v += o.weight[2] * float(rect_sum(sum, o.o[2]));
+			const Stump &k = st[stage.first + i];
+			t += (v * norm < k.threshold) ? k.left : k.right;
+		}
+		if (t < stage.threshold)
+			return -int(si);
+	}
+	return 1;
+}
+
+void HaarCascade::detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double scale_factor,
+			 int min_neighbors, cv::Size min_size, cv::Size max_size)
+{
+	out.clear();
+	if (empty() || grey.empty() || grey.type() != CV_8UC1 || !(scale_factor > 1.0))
+		return;
+	const cv::Size image = grey.size();
+	if (max_size.width == 0 || max_size.height == 0)
+		max_size = image;
+	if (image.width < window_.width || image.height < window_.height)
+		return;
+	reserve(image);
+
+	// The factors as OpenCV lists them: double products, kept as float; those whose
+	// window (rounded from the float) lies within min/max; else the one nearest min_size.
+	scales_.clear();
+	bool past_max = false;
+	int listed = 0;
+	double nearest = 0.0;
+	float nearest_factor = 1.0f;
+	std::size_t bound = 0;
+	for (double factor = 1.0;; factor *= scale_factor) {
+		const int ww = cvRound(window_.width * factor),
+			  wh = cvRound(window_.height * factor);
+		// The bound on candidates goes on over the capacity, which no later image exceeds.
+		if (ww > capacity_.width || wh > capacity_.height)
+			break;
+		const float f = float(factor);
+		const int cw = cvRound(capacity_.width / f) + 1 - window_.width;
+		const int ch = cvRound(capacity_.height / f) + 1 - window_.height;
+		const int step = f >= 2 ? 1 : 2;
+		if (cw > 0 && ch > 0)
+			bound += std::size_t((cw + step - 1) / step) *
+				 std::size_t((ch + step - 1) / step);
+		if (ww > image.width || wh > image.height)
+			continue;
+		const cv::Size win(cvRound(window_.width * f), cvRound(window_.height * f));
+		const double d =
+			double((min_size.width - win.width) * (min_size.width - win.width) +
+			       (min_size.height - win.height) * (min_size.height - win.height));
+		if (listed == 0 || nearest > d) {
+			nearest = d;
+			nearest_factor = f;
+		}
+		++listed;
+		if (win.width > max_size.width || win.height > max_size.height)
+			past_max = true;
+		if (past_max || win.width < min_size.width || win.height < min_size.height)
+			continue;
+		scales_.push_back(f);
+	}
+	if (scales_.empty() && listed > 0)
+		scales_.push_back(nearest_factor);
+	// The bound over every factor at the capacity holds for any smaller image at this
+	// scale factor, so a later call does not grow these.
+	if (candidates_.capacity() < bound) {
+		candidates_.reserve(bound);
+		parent_.reserve(bound);
+		rank_.reserve(bound);
+		label_.reserve(bound);
+		count_.reserve(bound);
+		totals_.reserve(bound);
+	}
+	candidates_.clear();
+
+	// OpenCV cuts each scale's rows into stripes, as many as the first scale's windows
+	// across / 32, and the stripes together may end short of the last row of windows: the
+	// scan stops where they end.
+	const int first_width = cvRound(image.width / scales_[0]) + 1 - window_.width;
+	const int stripes = cvCeil(std::max(first_width, 0) / 32.);
+	for (std::size_t i = 0; i < scales_.size(); ++i) {
+		const float f = scales_[i];
+		const cv::Size scaled(cvRound(image.width / f), cvRound(image.height / f));
+		const int step = f >= 2 ? 1 : 2;
+		const int rows = std::max(scaled.height + 1 - window_.height, 0);
+		const int stripe =
+			stripes > 0 ? std::max((rows / step + stripes - 1) / stripes, 1) * step : 0;
+		const int row_end = std::min(stripes * stripe, rows);
+		if (row_end <= 0)
+			continue;
+		linear_exact_resize(grey, scaled, scaled_.data(), rows_.data(), x_offset_.data(),
+				    x_coeff_.data());
+		scan(f, scaled, row_end);
+	}
+	group(min_neighbors, image, out);
+}
+
+int HaarCascade::scan(float scale, cv::Size scaled, int row_end)
+{
+	const int w = scaled.width, h = scaled.height, stride = stride_;
+	// Integral images of the scaled image, rows of stride_; the squares in 32 bits
+	// wrap as OpenCV's CV_32S square sums do, and a window's difference comes out exact.
+	std::int32_t *sum = sum_.data();
+	std::uint32_t *sq = sq_.data();
+	std::fill(sum, sum + w + 1, 0);
+	std::fill(sq, sq + w + 1, 0u);
+	for (int y = 0; y < h; ++y) {
+		const std::uint8_t *p = scaled_.data() + std::size_t(y) * w;
+		const std::int32_t *sa = sum + std::size_t(y) * stride;
+		const std::uint32_t *qa = sq + std::size_t(y) * stride;
+		std::int32_t *sb = sum + std::size_t(y + 1) * stride;
+		std::uint32_t *qb = sq + std::size_t(y + 1) * stride;
+		std::int32_t rs = 0;
+		std::uint32_t rq = 0;
+		sb[0] = 0;
+		qb[0] = 0;
+		for (int x = 0; x < w; ++x) {
+			const std::uint32_t v = p[x];
+			rs += std::int32_t(v);
+			rq += v * v;
+			sb[x + 1] = sa[x + 1] + rs;
+			qb[x + 1] = qa[x + 1] + rq;
+		}
+	}
+	const int ww = std::max(w + 1 - window_.width, 0), wh = std::max(h + 1 - window_.height, 0);
+	const int step = scale >= 2 ? 1 : 2;
+	const cv::Size win(cvRound(window_.width * scale), cvRound(window_.height * scale));
+	int found = 0;
+	const int y_end = std::min(wh, row_end);
+	for (int y = 0; y < y_end; y += step) {
+		const std::int32_t *srow = sum + std::size_t(y) * stride;
+		const std::uint32_t *qrow = sq + std::size_t(y) * stride;
+		for (int x = 0; x < ww; x += step) {
+			const int r = window_result(srow + x, qrow + x);
+			if (r > 0) {
+				candidates_.emplace_back(cvRound(x * scale), cvRound(y * scale),
+							 win.width, win.height);
+				++found;
+			} else if (r == 0) {
+				x += step;
+			}
+		}
+	}
+	return found;
+}
+
+void HaarCascade::group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out)
+{
+	const int n = int(candidates_.size());
+	const cv::Rect frame(0, 0, image.width, image.height);
+	// OpenCV keeps every candidate (then clips) when it does not group.
+	if (min_neighbors <= 0 || n == 0) {
+		for (const cv::Rect &r : candidates_) {
+			const cv::Rect c = r & frame;
+			if (c.area() > 0)
+				out.push_back(c);
+		}
+		return;
+	}
+	const cv::Rect *c = candidates_.data();
+	parent_.resize(std::size_t(n));
+	rank_.resize(std::size_t(n));
+	for (int i = 0; i < n; ++i) {
+		parent_[std::size_t(i)] = i;
+		rank_[std::size_t(i)] = 0;
+	}
+	auto root = [&](int i) {
+		while (parent_[std::size_t(i)] != i) {
+			parent_[std::size_t(i)] = parent_[std::size_t(parent_[std::size_t(i)])];
+			i = parent_[std::size_t(i)];
+		}
+		return i;
+	};
+	// Classes are the connected parts of the similarity graph (cv::partition with
+	// SimilarRects), whatever the order of the unions.
+	for (int i = 0; i < n; ++i) {
+		const cv::Rect &a = c[i];
+		for (int j = i + 1; j < n; ++j) {
+			const cv::Rect &b = c[j];
+			const double delta =
+				group_eps *
+				(std::min(a.width, b.width) + std::min(a.height, b.height)) * 0.5;
+			if (std::abs(a.x - b.x) <= delta && std::abs(a.y - b.y) <= delta &&
+			    std::abs(a.x + a.width - b.x - b.width) <= delta &&
+			    std::abs(a.y + a.height - b.y - b.height) <= delta) {
+				int ra = root(i), rb = root(j);
+				if (ra == rb)
+					continue;
+				if (rank_[std::size_t(ra)] < rank_[std::size_t(rb)])
+					std::swap(ra, rb);
+				parent_[std::size_t(rb)] = ra;
+				if (rank_[std::size_t(ra)] == rank_[std::size_t(rb)])
+					++rank_[std::size_t(ra)];
+			}
+		}
+	}
+	// Numbered in order of each class's first candidate, as cv::partition numbers them.
+	label_.resize(std::size_t(n));
+	std::fill(label_.begin(), label_.end(), -1);
+	int classes = 0;
+	count_.clear();
+	totals_.clear();
+	for (int i = 0; i < n; ++i) {
+		const int r = root(i);
+		if (label_[std::size_t(r)] < 0) {
+			label_[std::size_t(r)] = classes++;
+			count_.push_back(0);
+			totals_.emplace_back(0, 0, 0, 0);
+		}
+		const int k = label_[std::size_t(r)];
+		cv::Rect &t = totals_[std::size_t(k)];
+		t.x += c[i].x;
+		t.y += c[i].y;
+		t.width += c[i].width;
+		t.height += c[i].height;
+		++count_[std::size_t(k)];
+	}
+	// Means in float, rounded to nearest even, as groupRectangles takes them.
+	for (int k = 0; k < classes; ++k) {
+		cv::Rect &t = totals_[std::size_t(k)];
+		const float s = 1.f / float(count_[std::size_t(k)]);
+		t = cv::Rect(cvRound(float(t.x) * s), cvRound(float(t.y) * s),
+			     cvRound(float(t.width) * s), cvRound(float(t.height) * s));
+	}
+	for (int i = 0; i < classes; ++i) {
+		const int n1 = count_[std::size_t(i)];
+		if (n1 <= min_neighbors)
+			continue;
+		const cv::Rect &r1 = totals_[std::size_t(i)];
+		bool inside = false;
+		for (int j = 0; j < classes && !inside; ++j) {
+			const int n2 = count_[std::size_t(j)];
+			if (j == i || n2 <= min_neighbors)
+				continue;
+			const cv::Rect &r2 = totals_[std::size_t(j)];
+			const int dx = cvRound(r2.width * group_eps),
+				  dy = cvRound(r2.height * group_eps);
+			inside = r1.x >= r2.x - dx && r1.y >= r2.y - dy &&
+				 r1.x + r1.width <= r2.x + r2.width + dx &&
+				 r1.y + r1.height <= r2.y + r2.height + dy &&
+				 (n2 > std::max(3, n1) || n1 < 3);
+		}
+		if (inside)
+			continue;
+		const cv::Rect clipped = r1 & frame;
+		if (clipped.area() > 0)
+			out.push_back(clipped);
+	}
+}
+
+} // namespace handtrack

@@ -1,0 +1,260 @@
+#include "handtrack/haar_cascade.hpp"
+
+#include "test_data.hpp"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
+
+#include <algorithm>
+#include <iostream>
+#include <random>
+#include <string>
+#include <tuple>
+#include <vector>
+
+using namespace handtrack;
+
+namespace
+{
+
+const std::string cascade_path =
+	"/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml";
+
+// OpenCV's one-thread order; restores the thread count after.
+class OneThread
+{
+public:
+	OneThread() : threads_(cv::getNumThreads()) { cv::setNumThreads(1); }
+	~OneThread() { cv::setNumThreads(threads_); }
+
+private:
+	int threads_;
+};
+
+struct Search {
+	cv::Size min_size, max_size;
+	cv::Rect roi; // empty: the whole image
+};
+
+std::string describe(const cv::Size &image, const Search &s)
+{
+	return "image " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+	       " min " + std::to_string(s.min_size.width) + " max " +
+	       std::to_string(s.max_size.width) + " roi " + std::to_string(s.roi.x) + "," +
+	       std::to_string(s.roi.y) + " " + std::to_string(s.roi.width) + "x" +
+	       std::to_string(s.roi.height);
+}
+
+// Both detectors on one image; the rectangles in OpenCV's order. Returns how many.
+int expect_same(cv::CascadeClassifier &reference, HaarCascade &ours, const cv::Mat &grey,
+		const Search &s, const std::string &where)
+{
+	const cv::Mat view = s.roi.empty() ? grey : grey(s.roi);
+	std::vector<cv::Rect> want, got;
+	reference.detectMultiScale(view, want, 1.1, 3, 0, s.min_size, s.max_size);
+	ours.detect(view, got, 1.1, 3, s.min_size, s.max_size);
+	EXPECT_EQ(got, want) << where << " " << describe(grey.size(), s);
+	return int(want.size());
+}
+
+} // namespace
+
+TEST(HaarCascade, LoadsTheFaceCascade)
+{
+	HaarCascade c;
+	std::string error;
+	ASSERT_TRUE(c.load(cascade_path, &error)) << error;
+	EXPECT_EQ(c.window(), cv::Size(24, 24));
+	EXPECT_FALSE(c.load("/nonexistent.xml", &error));
+	EXPECT_TRUE(c.empty());
+	EXPECT_FALSE(error.empty());
+}
+
+// cv::resize with INTER_LINEAR_EXACT, which detectMultiScale uses for each scale, bit for
+// bit: random images and sizes both ways, views, and the exact half that OpenCV hands to
+// INTER_AREA.
+TEST(HaarCascade, LinearExactResizeEqualsOpenCvs)
+{
+	std::mt19937 rng(7);
+	std::uniform_int_distribution<int> side(1, 200);
+	cv::Mat big(260, 260, CV_8U);
+	cv::randu(big, 0, 256);
+	std::vector<std::uint8_t> dst;
+	std::vector<std::uint16_t> rows;
+	std::vector<int> xo, xc;
+	int compared = 0;
+	for (int trial = 0; trial < 600; ++trial) {
+		const int sw = side(rng), sh = side(rng);
+		cv::Size d(side(rng), side(rng));
+		if (trial % 5 == 0) // the cascade's kind: a factor of 1.1^k both ways
+			d = cv::Size(std::max(1, cvRound(sw / std::pow(1.1f, float(trial % 17)))),
+				     std::max(1, cvRound(sh / std::pow(1.1f, float(trial % 17)))));
+		if (trial % 50 == 1)
+			d = cv::Size(std::max(1, sw / 2), std::max(1, sh / 2));
+		const cv::Mat src = big(cv::Rect(trial % 37, trial % 23, sw, sh));
+		cv::Mat want;
+		cv::resize(src, want, d, 0, 0, cv::INTER_LINEAR_EXACT);
+		dst.assign(std::size_t(d.area()), 0);
+		rows.assign(std::size_t(2 * d.width), 0);
+		xo.assign(std::size_t(d.width), 0);
+		xc.assign(std::size_t(d.width), 0);
+		linear_exact_resize(src, d, dst.data(), rows.data(), xo.data(), xc.data());
+		const cv::Mat got(d, CV_8U, dst.data());
+		ASSERT_EQ(cv::countNonZero(got != want), 0)
+			<< sw << "x" << sh << " -> " << d.width << "x" << d.height;
+		++compared;
+	}
+	// Even sizes halved exactly.
+	for (int w = 2; w <= 120; w += 2) {
+		const cv::Mat src = big(cv::Rect(3, 5, w, w + 2));
+		const cv::Size d(w / 2, w / 2 + 1);
+		cv::Mat want;
+		cv::resize(src, want, d, 0, 0, cv::INTER_LINEAR_EXACT);
+		dst.assign(std::size_t(d.area()), 0);
+		rows.assign(std::size_t(2 * d.width), 0);
+		xo.assign(std::size_t(d.width), 0);
+		xc.assign(std::size_t(d.width), 0);
+		linear_exact_resize(src, d, dst.data(), rows.data(), xo.data(), xc.data());
+		ASSERT_EQ(cv::countNonZero(cv::Mat(d, CV_8U, dst.data()) != want), 0) << w;
+		++compared;
+	}
+	EXPECT_EQ(compared, 660);
+}
+
+// Synthetic images: noise (deep in the cascade nowhere), flat (the variance gate), a
+// gradient, the smallest sizes, and min/max sizes that no scale fits (OpenCV then takes
+// the scale nearest min_size).
+TEST(HaarCascade, EqualsOpenCvOnSyntheticImages)
+{
+	cv::CascadeClassifier reference(cascade_path);
+	ASSERT_FALSE(reference.empty());
+	HaarCascade ours;
+	ASSERT_TRUE(ours.load(cascade_path));
+	OneThread one;
+	std::mt19937 rng(3);
+	std::vector<cv::Mat> images;
+	cv::Mat noise(240, 320, CV_8U);
+	cv::randu(noise, 0, 256);
+	images.push_back(noise);
+	images.emplace_back(240, 320, CV_8U, cv::Scalar(128));
+	cv::Mat ramp(120, 160, CV_8U);
+	for (int y = 0; y < ramp.rows; ++y)
+		for (int x = 0; x < ramp.cols; ++x)
+			ramp.at<uchar>(y, x) = uchar((x * 3 + y * 5 + (x * y) % 17) & 255);
+	images.push_back(ramp);
+	cv::Mat blobs(200, 200, CV_8U, cv::Scalar(90));
+	for (int i = 0; i < 40; ++i)
+		cv::circle(blobs, cv::Point(int(rng() % 200), int(rng() % 200)),
+			   int(rng() % 30 + 2), cv::Scalar(double(rng() % 256)), cv::FILLED);
+	images.push_back(blobs);
+	images.push_back(noise(cv::Rect(0, 0, 24, 24)));
+	images.push_back(noise(cv::Rect(5, 7, 31, 26)));
+	images.push_back(noise(cv::Rect(0, 0, 23, 40))); // narrower than the window
+	const std::vector<Search> searches = {
+		{},
+		{{40, 40}, {40, 40}, {}}, // between two scales
+		{{0, 0}, {20, 20}, {}},   // below the window
+		{{30, 30}, {60, 60}, {}},
+		{{300, 300}, {0, 0}, {}}, // larger than the image
+	};
+	int runs = 0;
+	for (const cv::Mat &img : images)
+		for (const Search &s : searches) {
+			expect_same(reference, ours, img, s, "synthetic");
+			++runs;
+		}
+	EXPECT_EQ(runs, 35);
+}
+
+// Real frames: every eval clip, up to 16 frames each (the short clips give fewer), in grey at the
+// default preset's 320x240 and (a third of them) at 640x480; whole images, the default preset's min
+// size, min/max bounds like the local search's, and views around the middle. OpenCV at one thread,
+// so the order is compared too.
+TEST(HaarCascade, EqualsOpenCvOnRealFrames)
+{
+	cv::CascadeClassifier reference(cascade_path);
+	ASSERT_FALSE(reference.empty());
+	HaarCascade ours;
+	ASSERT_TRUE(ours.load(cascade_path));
+	OneThread one;
+	int frames = 0, runs = 0, faces = 0;
+	test::for_eval_frames(
+		{0, 7, 14, 21, 28, 35, 42, 49, 56, 70, 84, 100, 125, 150, 200, 250},
+		[&](const std::string &clip, int index, const cv::Mat &bgr) {
+			cv::Mat grey;
+			cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+			for (const cv::Size size : {cv::Size(320, 240), cv::Size(640, 480)}) {
+				cv::Mat g;
+				cv::resize(grey, g, size, 0, 0, cv::INTER_AREA);
+				const std::string where = clip + " frame " + std::to_string(index);
+				const int k = size.width / 320;
+				std::vector<Search> searches = {
+					{},
+					{{24 * k, 24 * k}, {}, {}},
+					{{30 * k, 30 * k}, {90 * k, 90 * k}, {}},
+					{{36 * k, 36 * k},
+					 {70 * k, 70 * k},
+					 cv::Rect(60 * k, 10 * k, 180 * k, 150 * k)},
+					{{}, {}, cv::Rect(17 * k + 1, 3 * k, 201 * k, 133 * k + 1)},
+				};
+				// The large size costs most: a third of the frames, three searches.
+				if (k == 2 && frames % 3 != 0)
+					continue;
+				if (k == 2)
+					searches.resize(3);
+				for (const Search &s : searches) {
+					faces += expect_same(reference, ours, g, s, where);
+					++runs;
+				}
+			}
+			++frames;
+		});
+	if (frames == 0)
+		GTEST_SKIP() << "no eval clips under " << test::data_dir();
+	EXPECT_GT(faces, 0);
+	std::cout << frames << " frames, " << runs << " searches, " << faces << " faces\n";
+}
+
+// With OpenCV's threads on, its candidates come in an order that varies, and so does the
+// order of its groups: the same set.
+TEST(HaarCascade, EqualsOpenCvsSetWithThreads)
+{
+	cv::CascadeClassifier reference(cascade_path);
+	ASSERT_FALSE(reference.empty());
+	HaarCascade ours;
+	ASSERT_TRUE(ours.load(cascade_path));
+	int frames = 0;
+	auto key = [](const cv::Rect &r) { return std::tie(r.x, r.y, r.width, r.height); };
+	auto less = [&](const cv::Rect &a, const cv::Rect &b) { return key(a) < key(b); };
+	test::for_eval_frames({10, 110}, [&](const std::string &clip, int index,
+					     const cv::Mat &bgr) {
+		cv::Mat grey, g;
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		cv::resize(grey, g, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
+		std::vector<cv::Rect> want, got;
+		reference.detectMultiScale(g, want, 1.1, 3, 0, cv::Size(24, 24), cv::Size());
+		ours.detect(g, got, 1.1, 3, cv::Size(24, 24), cv::Size());
+		std::sort(want.begin(), want.end(), less);
+		std::sort(got.begin(), got.end(), less);
+		EXPECT_EQ(got, want) << clip << " frame " << index;
+		++frames;
+	});
+	if (frames == 0)
+		GTEST_SKIP() << "no eval clips under " << test::data_dir();
+}
+
+// A smaller image after a larger one, and the same again, leave the scratch as it was
+// (bench/allocations counts the face stage's allocations, 0 a frame with these kernels).
+TEST(HaarCascade, SecondCallKeepsItsResults)
+{
+	HaarCascade ours;
+	ASSERT_TRUE(ours.load(cascade_path));
+	cv::Mat noise(240, 320, CV_8U);
+	cv::randu(noise, 0, 256);
+	std::vector<cv::Rect> a, b, c;
+	ours.detect(noise, a, 1.1, 3);
+	ours.detect(noise(cv::Rect(10, 10, 100, 90)), b, 1.1, 3);
+	ours.detect(noise, c, 1.1, 3);
+	EXPECT_EQ(a, c);
+}
