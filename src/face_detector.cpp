@@ -12,13 +12,19 @@ FaceDetector::FaceDetector(const FaceConfig &config, bool search_around_face)
     : config_(config),
       search_around_face_(search_around_face &&
 			  (config.search_margin_widths > 0 || config.local_size_ratio < 1.6 ||
-			   config.local_face_px > 0 || config.local_interval > 1))
+			   config.local_face_px > 0 || config.local_interval > 1)),
+      own_cascade_(search_around_face)
 {
+	// Room for a few faces' rectangles, so that the output does not grow in steady state.
+	faces_.reserve(16);
 }
 
 bool FaceDetector::load(std::string *error)
 {
-	if (!cascade_.load(config_.cascade_path)) {
+	// A cascade HaarCascade does not take (LBP, trees, tilted features) runs in OpenCV.
+	if (own_cascade_ && !fast_cascade_.load(config_.cascade_path))
+		own_cascade_ = false;
+	if (!own_cascade_ && !cascade_.load(config_.cascade_path)) {
 		if (error)
 			*error = "cannot load face cascade '" + config_.cascade_path +
 				 "' (Debian package opencv-data)";
@@ -95,9 +101,14 @@ std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 				    int(std::ceil(max_size.height * k)));
 	}
 	const cv::Mat view = !room ? cv::Mat() : search == img ? (*img)(roi) : local_;
-	if (room && view.cols >= min_size.width && view.rows >= min_size.height)
-		cascade_.detectMultiScale(view, faces_, config_.scale_factor, config_.min_neighbors,
-					  0, min_size, max_size);
+	if (room && view.cols >= min_size.width && view.rows >= min_size.height) {
+		if (own_cascade_)
+			fast_cascade_.detect(view, faces_, config_.scale_factor,
+					     config_.min_neighbors, min_size, max_size);
+		else
+			cascade_.detectMultiScale(view, faces_, config_.scale_factor,
+						  config_.min_neighbors, 0, min_size, max_size);
+	}
 	if (k != 1.0)
 		for (cv::Rect &f : faces_)
 			f = cv::Rect(cvRound(f.x / k), cvRound(f.y / k), cvRound(f.width / k),

@@ -6,6 +6,7 @@
 #pragma once
 
 #include "handtrack/config.hpp"
+#include "handtrack/haar_cascade.hpp"
 
 #include <opencv2/core.hpp>
 #include <opencv2/objdetect.hpp>
@@ -19,8 +20,9 @@ namespace handtrack
 class FaceDetector
 {
 public:
-	// search_around_face: use config.search_margin_widths (the fast kernels);
-	// false searches the whole area every time (the reference).
+	// search_around_face: the fast kernels: use config.search_margin_widths, and run the
+	// cascade with HaarCascade (OpenCV's rectangles without its allocations); false
+	// searches the whole area every time with cv::CascadeClassifier (the reference).
 	explicit FaceDetector(const FaceConfig &config, bool search_around_face = true);
 	// False (with *error) when the cascade file cannot be loaded.
 	bool load(std::string *error);
@@ -43,8 +45,10 @@ private:
 
 	FaceConfig config_;
 	bool search_around_face_;
+	bool own_cascade_;
 	long full_searches_ = 0, local_searches_ = 0;
-	cv::CascadeClassifier cascade_;
+	cv::CascadeClassifier cascade_; // the reference kernels
+	HaarCascade fast_cascade_;      // the fast kernels
 	std::optional<cv::Rect> last_;
 	std::vector<cv::Rect> faces_;
 	long frame_ = 0;
