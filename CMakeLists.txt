@@ -76,8 +76,10 @@ target_compile_definitions(handtrack PUBLIC HANDTRACK_VERSION="${PROJECT_VERSION
 	HANDTRACK_DEFAULT_PROFILES="${CMAKE_SOURCE_DIR}/profiles/profiles.json")
 
 # The Haar cascade repeats OpenCV's float and double expressions one rounding at a time, to
-# give its rectangles exactly: no fused multiply-add, whatever the target's default.
-set_source_files_properties(src/haar_cascade.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# give its rectangles exactly: no fused multiply-add, whatever the target's default; and no errno
+# from sqrt (its argument is positive), which would keep its row loops from vectorising.
+set_source_files_properties(src/haar_cascade.cpp PROPERTIES COMPILE_OPTIONS
+	"-ffp-contract=off;-fno-math-errno")
 
 # LBP kernels: one generic source (src/simd/lbp_kernel.hpp) compiled once per
 # instruction set; src/lbp.cpp picks one at run time.

@@ -165,7 +165,7 @@ bool HaarCascade::load(const std::string &path, std::string *error)
 	stages_.clear();
 	stumps_.clear();
 	features_.clear();
-	offsets_.clear();
+	nodes_.clear();
 	stride_ = 0;
 	cv::FileStorage fs;
 	try {
@@ -239,13 +239,18 @@ void HaarCascade::set_stride(int stride)
 {
 	stride_ = stride;
 	corners(cv::Rect(1, 1, window_.width - 2, window_.height - 2), stride, norm_);
-	offsets_.resize(stumps_.size());
+	nodes_.resize(stumps_.size());
 	for (std::size_t i = 0; i < stumps_.size(); ++i) {
 		const Feature &f = features_[std::size_t(stumps_[i].feature)];
+		Node &n = nodes_[i];
 		for (int k = 0; k < 3; ++k) {
-			corners(f.rect[k], stride, offsets_[i].o[k]);
-			offsets_[i].weight[k] = f.weight[k];
+			corners(f.rect[k], stride, n.o[k]);
+			n.weight[k] = f.weight[k];
 		}
+		n.three = f.weight[2] != 0.0f;
+		n.threshold = stumps_[i].threshold;
+		n.left = stumps_[i].left;
+		n.right = stumps_[i].right;
 	}
 }
 
@@ -262,43 +267,67 @@ void HaarCascade::reserve(cv::Size max_size)
 	x_coeff_.resize(w);
 	sum_.resize((w + 1) * (h + 1));
 	sq_.resize((w + 1) * (h + 1));
+	norm_row_.resize(w);
+	stage0_row_.resize(w);
+	gate_row_.resize(w);
+	// Windows of one scale: at most every other position both ways below a factor of 2,
+	// and every position of an image at most half as large from 2 on.
+	const std::size_t windows = (w / 2 + 1) * (h / 2 + 1);
+	live_offset_.resize(windows);
+	live_norm_.resize(windows);
+	live_sum_.resize(windows);
 	if (!stumps_.empty())
 		set_stride(int(w) + 1);
 	scales_.reserve(256);
 }
 
-// OpenCV's runAt for a window whose integral images start at sum and sq: -1 when the
-// variance gate refuses it, 0 when stage 0 rejects it (the scan then skips a step), minus
-// the rejecting stage otherwise, 1 when every stage accepts it.
-int HaarCascade::window_result(const std::int32_t *sum, const std::uint32_t *sq) const
+namespace
 {
-	const int s = rect_sum(sum, norm_);
-	const std::uint32_t q = rect_sum(sq, norm_);
-	double nf = norm_area_ * double(q) - double(s) * double(s);
-	if (!(nf > 0.0))
-		return -1;
-	nf = std::sqrt(nf);
-	const float norm = float(1.0 / nf);
-	if (!(norm_area_ * double(norm) < 1e-1))
-		return -1;
-	const Stump *st = stumps_.data();
-	const Offsets *of = offsets_.data();
-	for (std::size_t si = 0; si < stages_.size(); ++si) {
+
+// The value OpenCV's stump compares: its feature's weighted rectangle sums in float, in
+// that order, times the window's 1/sigma.
+inline float stump_value(const std::int32_t *sum, const int (&o)[3][4], const float (&w)[3],
+			 bool three, float norm)
+{
+	float v = w[0] * float(rect_sum(sum, o[0])) + w[1] * float(rect_sum(sum, o[1]));
+	if (three)
+		v += w[2] * float(rect_sum(sum, o[2]));
+	return v * norm;
+}
+
+} // namespace
+
+// OpenCV's runAt from stage 1 on, for the live windows (those its first stage accepted
+// and its scan did not skip), a stage at a time over all of them: each window's sum runs
+// over its stumps in order as in OpenCV, and the windows keep their order. Returns how
+// many every stage accepts, left at the front of the lists.
+std::size_t HaarCascade::later_stages(const std::int32_t *sum, std::size_t live)
+{
+	int *offset = live_offset_.data();
+	float *norm = live_norm_.data();
+	double *t = live_sum_.data();
+	for (std::size_t si = 1; si < stages_.size() && live > 0; ++si) {
 		const Stage &stage = stages_[si];
-		double t = 0.0;
-		for (int i = 0; i < stage.count; ++i) {
-			const Offsets &o = of[stage.first + i];
-			float v = o.weight[0] * float(rect_sum(sum, o.o[0])) +
-				  o.weight[1] * float(rect_sum(sum, o.o[1]));
-			if (o.weight[2] != 0.0f)
-				v += o.weight[2] * float(rect_sum(sum, o.o[2]));
-			const Stump &k = st[stage.first + i];
-			t += (v * norm < k.threshold) ? k.left : k.right;
+		std::fill(t, t + live, 0.0);
+		for (const Node *nd = nodes_.data() + stage.first, *end = nd + stage.count;
+		     nd != end; ++nd) {
+			const Node n = *nd;
+			for (std::size_t j = 0; j < live; ++j)
+				t[j] += stump_value(sum + offset[j], n.o, n.weight, n.three,
+						    norm[j]) < n.threshold
+						? n.left
+						: n.right;
 		}
-		if (t < stage.threshold)
-			return -int(si);
+		std::size_t kept = 0;
+		for (std::size_t j = 0; j < live; ++j)
+			if (!(t[j] < stage.threshold)) {
+				offset[kept] = offset[j];
+				norm[kept] = norm[j];
+				++kept;
+			}
+		live = kept;
 	}
-	return 1;
+	return live;
 }
 
 void HaarCascade::detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double scale_factor,
@@ -418,23 +447,59 @@ int HaarCascade::scan(float scale, cv::Size scaled, int row_end)
 	const int ww = std::max(w + 1 - window_.width, 0), wh = std::max(h + 1 - window_.height, 0);
 	const int step = scale >= 2 ? 1 : 2;
 	const cv::Size win(cvRound(window_.width * scale), cvRound(window_.height * scale));
-	int found = 0;
+	std::size_t live = 0;
 	const int y_end = std::min(wh, row_end);
+	const int windows = (ww + step - 1) / step;
+	float *norm = norm_row_.data();
+	double *t0 = stage0_row_.data();
+	std::uint8_t *gate = gate_row_.data();
+	const Stage &first = stages_[0];
+	const Node *first_node = nodes_.data() + first.first;
 	for (int y = 0; y < y_end; y += step) {
 		const std::int32_t *srow = sum + std::size_t(y) * stride;
 		const std::uint32_t *qrow = sq + std::size_t(y) * stride;
-		for (int x = 0; x < ww; x += step) {
-			const int r = window_result(srow + x, qrow + x);
-			if (r > 0) {
-				candidates_.emplace_back(cvRound(x * scale), cvRound(y * scale),
-							 win.width, win.height);
-				++found;
-			} else if (r == 0) {
-				x += step;
+		// Every window of the row through the variance gate and the first stage, which
+		// is what most windows end at; a window's result does not depend on which
+		// others are evaluated, so OpenCV's skip after a first-stage reject is applied
+		// afterwards. A window the gate refuses gets a 1/sigma of 1 (unused).
+		for (int i = 0; i < windows; ++i) {
+			const std::int32_t s = rect_sum(srow + i * step, norm_);
+			const std::uint32_t q = rect_sum(qrow + i * step, norm_);
+			const double nf = norm_area_ * double(q) - double(s) * double(s);
+			const bool positive = nf > 0.0;
+			const float n = float(1.0 / std::sqrt(positive ? nf : 1.0));
+			gate[i] = positive && norm_area_ * double(n) < 1e-1;
+			norm[i] = n;
+			t0[i] = 0.0;
+		}
+		for (const Node *nd = first_node, *end = first_node + first.count; nd != end;
+		     ++nd) {
+			const Node n = *nd;
+			for (int i = 0; i < windows; ++i)
+				t0[i] += stump_value(srow + i * step, n.o, n.weight, n.three,
+						     norm[i]) < n.threshold
+						 ? n.left
+						 : n.right;
+		}
+		for (int i = 0; i < windows; ++i) {
+			if (!gate[i])
+				continue;
+			if (t0[i] < first.threshold) {
+				++i; // OpenCV's skip of the next window
+				continue;
 			}
+			live_offset_[live] = y * stride + i * step;
+			live_norm_[live] = norm[i];
+			++live;
 		}
 	}
-	return found;
+	live = later_stages(sum, live);
+	for (std::size_t j = 0; j < live; ++j) {
+		const int x = live_offset_[j] % stride, y = live_offset_[j] / stride;
+		candidates_.emplace_back(cvRound(x * scale), cvRound(y * scale), win.width,
+					 win.height);
+	}
+	return int(live);
 }
 
 void HaarCascade::group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out)

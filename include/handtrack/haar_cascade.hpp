@@ -58,23 +58,26 @@ private:
 		cv::Rect rect[3];
 		float weight[3];
 	};
-	// A feature's rectangles as offsets into the integral image (rows of stride_).
-	struct Offsets {
+	// A stump with its feature's rectangles as offsets into the integral image (rows of
+	// stride_), in stump order: one stream through memory per window.
+	struct Node {
 		int o[3][4];
 		float weight[3];
+		float threshold, left, right;
+		bool three; // a third rectangle (weight not 0)
 	};
 
 	void set_stride(int stride);
 	int scan(float scale, cv::Size scaled, int row_end);
-	int window_result(const std::int32_t *sum, const std::uint32_t *sq) const;
+	std::size_t later_stages(const std::int32_t *sum, std::size_t live);
 	void group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out);
 
 	cv::Size window_;
 	std::vector<Stage> stages_;
 	std::vector<Stump> stumps_;
 	std::vector<Feature> features_;
-	std::vector<Offsets> offsets_; // one per stump, in stump order
-	int norm_[4] = {};             // the variance rectangle's offsets
+	std::vector<Node> nodes_;
+	int norm_[4] = {}; // the variance rectangle's offsets
 	double norm_area_ = 0.0;
 
 	// Scratch.
@@ -86,6 +89,13 @@ private:
 	std::vector<int> x_offset_, x_coeff_;
 	std::vector<std::int32_t> sum_;
 	std::vector<std::uint32_t> sq_;
+	std::vector<float> norm_row_;        // a row of windows' 1/sigma
+	std::vector<double> stage0_row_;     // their first stage's sums
+	std::vector<std::uint8_t> gate_row_; // whether the variance gate lets them in
+	// The windows of a scale still in the cascade: integral-image offset, 1/sigma, sum.
+	std::vector<int> live_offset_;
+	std::vector<float> live_norm_;
+	std::vector<double> live_sum_;
 	std::vector<cv::Rect> candidates_;
 	std::vector<int> parent_, rank_, label_, count_;
 	std::vector<cv::Rect> totals_;
