@@ -1,5 +1,6 @@
 // The face stage's Haar cascade: cv::CascadeClassifier::detectMultiScale (with OpenCV's
-// default threads, and with one) against handtrack::HaarCascade::detect (one thread), on
+// default threads, and with one) against handtrack::HaarCascade::detect (one thread, and
+// two bands on a RowPool of 2), on
 // the same grey frames: frames 5, 20 and 35 of each eval clip at 320x240 and 640x480, the
 // whole image with the default preset's parameters (scale 1.1, 3 neighbours, min 24 px
 // at 320x240). Each iteration searches every frame once. Run pinned:
@@ -41,7 +42,7 @@ const std::vector<cv::Mat> &frames(int width)
 	return width == 320 ? small : large;
 }
 
-enum class Method { OpenCv, OpenCvOneThread, Ours };
+enum class Method { OpenCv, OpenCvOneThread, Ours, OursRowPool };
 
 void BM_cascade(benchmark::State &state, Method method)
 {
@@ -55,6 +56,7 @@ void BM_cascade(benchmark::State &state, Method method)
 	cv::CascadeClassifier reference(kCascade);
 	handtrack::HaarCascade ours;
 	ours.load(kCascade);
+	handtrack::RowPool pool(2);
 	const int threads = cv::getNumThreads();
 	if (method == Method::OpenCvOneThread)
 		cv::setNumThreads(1);
@@ -64,6 +66,8 @@ void BM_cascade(benchmark::State &state, Method method)
 		for (const cv::Mat &g : set) {
 			if (method == Method::Ours)
 				ours.detect(g, out, 1.1, 3, min_size);
+			else if (method == Method::OursRowPool)
+				ours.detect(g, out, 1.1, 3, min_size, cv::Size(), &pool);
 			else
 				reference.detectMultiScale(g, out, 1.1, 3, 0, min_size);
 			faces += long(out.size());
@@ -76,7 +80,8 @@ void BM_cascade(benchmark::State &state, Method method)
 BENCHMARK_CAPTURE(BM_cascade, opencv, Method::OpenCv)
 	->Arg(320)
 	->Arg(640)
-	->Unit(benchmark::kMillisecond);
+	->Unit(benchmark::kMillisecond)
+	->UseRealTime();
 BENCHMARK_CAPTURE(BM_cascade, opencv_1thread, Method::OpenCvOneThread)
 	->Arg(320)
 	->Arg(640)
@@ -85,5 +90,10 @@ BENCHMARK_CAPTURE(BM_cascade, ours, Method::Ours)
 	->Arg(320)
 	->Arg(640)
 	->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_cascade, ours_2bands, Method::OursRowPool)
+	->Arg(320)
+	->Arg(640)
+	->Unit(benchmark::kMillisecond)
+	->UseRealTime();
 
 } // namespace

@@ -267,9 +267,12 @@ void HaarCascade::reserve(cv::Size max_size)
 	x_coeff_.resize(w);
 	sum_.resize((w + 1) * (h + 1));
 	sq_.resize((w + 1) * (h + 1));
-	norm_row_.resize(w);
-	stage0_row_.resize(w);
-	gate_row_.resize(w);
+	const std::size_t bands = std::max<std::size_t>(band_live_.size(), 1);
+	band_live_.resize(bands);
+	band_first_row_.resize(bands);
+	norm_row_.resize(bands * w);
+	stage0_row_.resize(bands * w);
+	gate_row_.resize(bands * w);
 	// Windows of one scale: at most every other position both ways below a factor of 2,
 	// and every position of an image at most half as large from 2 on.
 	const std::size_t windows = (w / 2 + 1) * (h / 2 + 1);
@@ -301,11 +304,9 @@ inline float stump_value(const std::int32_t *sum, const int (&o)[3][4], const fl
 // and its scan did not skip), a stage at a time over all of them: each window's sum runs
 // over its stumps in order as in OpenCV, and the windows keep their order. Returns how
 // many every stage accepts, left at the front of the lists.
-std::size_t HaarCascade::later_stages(const std::int32_t *sum, std::size_t live)
+std::size_t HaarCascade::later_stages(const std::int32_t *sum, int *offset, float *norm, double *t,
+				      std::size_t live) const
 {
-	int *offset = live_offset_.data();
-	float *norm = live_norm_.data();
-	double *t = live_sum_.data();
 	for (std::size_t si = 1; si < stages_.size() && live > 0; ++si) {
 		const Stage &stage = stages_[si];
 		std::fill(t, t + live, 0.0);
@@ -331,7 +332,7 @@ std::size_t HaarCascade::later_stages(const std::int32_t *sum, std::size_t live)
 }
 
 void HaarCascade::detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double scale_factor,
-			 int min_neighbors, cv::Size min_size, cv::Size max_size)
+			 int min_neighbors, cv::Size min_size, cv::Size max_size, RowPool *pool)
 {
 	out.clear();
 	if (empty() || grey.empty() || grey.type() != CV_8UC1 || !(scale_factor > 1.0))
@@ -342,6 +343,17 @@ void HaarCascade::detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double
 	if (image.width < window_.width || image.height < window_.height)
 		return;
 	reserve(image);
+	const int bands = pool ? std::max(pool->threads(), 1) : 1;
+	if (band_live_.size() < std::size_t(bands)) {
+		band_live_.resize(std::size_t(bands));
+		band_first_row_.resize(std::size_t(bands));
+	}
+	const std::size_t row_scratch = std::size_t(bands) * std::size_t(capacity_.width);
+	if (norm_row_.size() < row_scratch) {
+		norm_row_.resize(row_scratch);
+		stage0_row_.resize(row_scratch);
+		gate_row_.resize(row_scratch);
+	}
 
 	// The factors as OpenCV lists them: double products, kept as float; those whose
 	// window (rounded from the float) lies within min/max; else the one nearest min_size.
@@ -412,12 +424,12 @@ void HaarCascade::detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double
 			continue;
 		linear_exact_resize(grey, scaled, scaled_.data(), rows_.data(), x_offset_.data(),
 				    x_coeff_.data());
-		scan(f, scaled, row_end);
+		scan(f, scaled, row_end, pool);
 	}
 	group(min_neighbors, image, out);
 }
 
-int HaarCascade::scan(float scale, cv::Size scaled, int row_end)
+int HaarCascade::scan(float scale, cv::Size scaled, int row_end, RowPool *pool)
 {
 	const int w = scaled.width, h = scaled.height, stride = stride_;
 	// Integral images of the scaled image, rows of stride_; the squares in 32 bits
@@ -444,18 +456,60 @@ int HaarCascade::scan(float scale, cv::Size scaled, int row_end)
 			qb[x + 1] = qa[x + 1] + rq;
 		}
 	}
-	const int ww = std::max(w + 1 - window_.width, 0), wh = std::max(h + 1 - window_.height, 0);
-	const int step = scale >= 2 ? 1 : 2;
+	Scan sc;
+	sc.ww = std::max(w + 1 - window_.width, 0);
+	sc.step = scale >= 2 ? 1 : 2;
+	sc.windows = (sc.ww + sc.step - 1) / sc.step;
+	const int y_end = std::min(std::max(h + 1 - window_.height, 0), row_end);
+	const int rows = (y_end + sc.step - 1) / sc.step;
+	const int bands =
+		pool && pool->threads() > 1 && rows >= 2 * pool->threads() ? pool->threads() : 1;
+	if (bands == 1) {
+		band_live_[0] = scan_band(sc, 0, 0, rows);
+	} else {
+		auto body = [&](int band, int begin, int end) {
+			band_live_[std::size_t(band)] = scan_band(sc, band, begin, end);
+		};
+		pool->run(rows, body);
+	}
+	// Bands in order, each in row-major order: OpenCV's one-thread order.
 	const cv::Size win(cvRound(window_.width * scale), cvRound(window_.height * scale));
-	std::size_t live = 0;
-	const int y_end = std::min(wh, row_end);
-	const int windows = (ww + step - 1) / step;
-	float *norm = norm_row_.data();
-	double *t0 = stage0_row_.data();
-	std::uint8_t *gate = gate_row_.data();
+	int found = 0;
+	for (int b = 0; b < bands; ++b) {
+		const std::size_t first =
+			std::size_t(band_first_row_[std::size_t(b)]) * std::size_t(sc.windows);
+		for (std::size_t j = 0; j < band_live_[std::size_t(b)]; ++j) {
+			const int o = live_offset_[first + j];
+			const int x = o % stride, y = o / stride;
+			candidates_.emplace_back(cvRound(x * scale), cvRound(y * scale), win.width,
+						 win.height);
+		}
+		found += int(band_live_[std::size_t(b)]);
+	}
+	return found;
+}
+
+// Rows [begin, end) of windows (in steps) of one scale: the gate and first stage row by row,
+// then the later stages over the band's live windows, kept in the band's slice of the live
+// lists (from its first row's first window on). Returns how many pass every stage.
+std::size_t HaarCascade::scan_band(const Scan &sc, int band, int begin, int end)
+{
+	const int stride = stride_, step = sc.step, windows = sc.windows;
+	band_first_row_[std::size_t(band)] = begin;
+	const std::size_t first_slot = std::size_t(begin) * std::size_t(windows);
+	const std::size_t row_slot = std::size_t(band) * std::size_t(capacity_.width);
+	float *norm = norm_row_.data() + row_slot;
+	double *t0 = stage0_row_.data() + row_slot;
+	std::uint8_t *gate = gate_row_.data() + row_slot;
+	int *live_offset = live_offset_.data() + first_slot;
+	float *live_norm = live_norm_.data() + first_slot;
+	const std::int32_t *sum = sum_.data();
+	const std::uint32_t *sq = sq_.data();
 	const Stage &first = stages_[0];
 	const Node *first_node = nodes_.data() + first.first;
-	for (int y = 0; y < y_end; y += step) {
+	std::size_t live = 0;
+	for (int r = begin; r < end; ++r) {
+		const int y = r * step;
 		const std::int32_t *srow = sum + std::size_t(y) * stride;
 		const std::uint32_t *qrow = sq + std::size_t(y) * stride;
 		// Every window of the row through the variance gate and the first stage, which
@@ -472,7 +526,7 @@ int HaarCascade::scan(float scale, cv::Size scaled, int row_end)
 			norm[i] = n;
 			t0[i] = 0.0;
 		}
-		for (const Node *nd = first_node, *end = first_node + first.count; nd != end;
+		for (const Node *nd = first_node, *nend = first_node + first.count; nd != nend;
 		     ++nd) {
 			const Node n = *nd;
 			for (int i = 0; i < windows; ++i)
@@ -488,18 +542,12 @@ int HaarCascade::scan(float scale, cv::Size scaled, int row_end)
 				++i; // OpenCV's skip of the next window
 				continue;
 			}
-			live_offset_[live] = y * stride + i * step;
-			live_norm_[live] = norm[i];
+			live_offset[live] = y * stride + i * step;
+			live_norm[live] = norm[i];
 			++live;
 		}
 	}
-	live = later_stages(sum, live);
-	for (std::size_t j = 0; j < live; ++j) {
-		const int x = live_offset_[j] % stride, y = live_offset_[j] / stride;
-		candidates_.emplace_back(cvRound(x * scale), cvRound(y * scale), win.width,
-					 win.height);
-	}
-	return int(live);
+	return later_stages(sum, live_offset, live_norm, live_sum_.data() + first_slot, live);
 }
 
 void HaarCascade::group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out)

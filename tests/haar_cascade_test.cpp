@@ -244,6 +244,40 @@ TEST(HaarCascade, EqualsOpenCvsSetWithThreads)
 		GTEST_SKIP() << "no eval clips under " << test::data_dir();
 }
 
+// Cut into a RowPool's bands (two and three), the rows of windows give the one-thread
+// rectangles in the one-thread order.
+TEST(HaarCascade, RowPoolBandsGiveTheSameRectanglesInOrder)
+{
+	cv::CascadeClassifier reference(cascade_path);
+	ASSERT_FALSE(reference.empty());
+	HaarCascade ours;
+	ASSERT_TRUE(ours.load(cascade_path));
+	OneThread one;
+	RowPool two(2), three(3);
+	int frames = 0;
+	test::for_eval_frames({10, 60}, [&](const std::string &clip, int index,
+					    const cv::Mat &bgr) {
+		cv::Mat grey, g;
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		cv::resize(grey, g, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
+		std::vector<cv::Rect> want, got;
+		reference.detectMultiScale(g, want, 1.1, 3, 0, cv::Size(19, 19), cv::Size());
+		for (RowPool *pool : {&two, &three}) {
+			ours.detect(g, got, 1.1, 3, cv::Size(19, 19), cv::Size(), pool);
+			EXPECT_EQ(got, want) << clip << " frame " << index << ", "
+					     << pool->threads() << " bands";
+		}
+		const cv::Rect roi(40, 0, 200, 160);
+		reference.detectMultiScale(g(roi), want, 1.1, 3, 0, cv::Size(30, 30),
+					   cv::Size(80, 80));
+		ours.detect(g(roi), got, 1.1, 3, cv::Size(30, 30), cv::Size(80, 80), &two);
+		EXPECT_EQ(got, want) << clip << " frame " << index << " in a view";
+		++frames;
+	});
+	if (frames == 0)
+		GTEST_SKIP() << "no eval clips under " << test::data_dir();
+}
+
 // A smaller image after a larger one, and the same again, leave the scratch as it was
 // (bench/allocations counts the face stage's allocations, 0 a frame with these kernels).
 TEST(HaarCascade, SecondCallKeepsItsResults)

@@ -17,6 +17,8 @@
 // One object is not safe to call from two threads at once (it keeps its scratch).
 #pragma once
 
+#include "handtrack/row_pool.hpp"
+
 #include <opencv2/core.hpp>
 
 #include <cstdint>
@@ -40,10 +42,11 @@ public:
 
 	// grey: CV_8UC1, a view of a larger Mat too. max_size 0x0: the image's size. The order
 	// of the rectangles is OpenCV's with one thread (cv::setNumThreads(1)); with more, its
-	// order varies and only the set is the same.
+	// order varies and only the set is the same. pool: the rows of windows of each scale
+	// are cut into its bands (the same rectangles in the same order).
 	void detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double scale_factor,
 		    int min_neighbors, cv::Size min_size = cv::Size(),
-		    cv::Size max_size = cv::Size());
+		    cv::Size max_size = cv::Size(), RowPool *pool = nullptr);
 
 private:
 	struct Stump {
@@ -68,8 +71,13 @@ private:
 	};
 
 	void set_stride(int stride);
-	int scan(float scale, cv::Size scaled, int row_end);
-	std::size_t later_stages(const std::int32_t *sum, std::size_t live);
+	struct Scan {
+		int ww, step, windows; // window positions across, the step, windows a row
+	};
+	int scan(float scale, cv::Size scaled, int row_end, RowPool *pool);
+	std::size_t scan_band(const Scan &scan, int band, int begin, int end);
+	std::size_t later_stages(const std::int32_t *sum, int *offset, float *norm, double *t,
+				 std::size_t live) const;
 	void group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out);
 
 	cv::Size window_;
@@ -89,6 +97,8 @@ private:
 	std::vector<int> x_offset_, x_coeff_;
 	std::vector<std::int32_t> sum_;
 	std::vector<std::uint32_t> sq_;
+	std::vector<std::size_t> band_live_; // per band of a RowPool run
+	std::vector<int> band_first_row_;
 	std::vector<float> norm_row_;        // a row of windows' 1/sigma
 	std::vector<double> stage0_row_;     // their first stage's sums
 	std::vector<std::uint8_t> gate_row_; // whether the variance gate lets them in
