@@ -216,6 +216,44 @@ TEST(HaarCascade, EqualsOpenCvOnRealFrames)
 	std::cout << frames << " frames, " << runs << " searches, " << faces << " faces\n";
 }
 
+// Views cut just below a face, so that its windows are the last rows of windows: OpenCV's
+// stripes may end before the last row, which it then never scans. Ungrouped too (0
+// neighbours: every candidate, clipped).
+TEST(HaarCascade, EqualsOpenCvWithTheFaceOnTheLastRows)
+{
+	cv::CascadeClassifier reference(cascade_path);
+	ASSERT_FALSE(reference.empty());
+	HaarCascade ours;
+	ASSERT_TRUE(ours.load(cascade_path));
+	OneThread one;
+	int views = 0;
+	test::for_eval_frames({5, 45}, [&](const std::string &clip, int index, const cv::Mat &bgr) {
+		cv::Mat grey, g;
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		cv::resize(grey, g, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
+		std::vector<cv::Rect> faces;
+		reference.detectMultiScale(g, faces, 1.1, 3, 0, cv::Size(24, 24), cv::Size());
+		for (const cv::Rect &f : faces)
+			for (int d = -2; d <= 3; ++d) {
+				const int bottom = std::min(g.rows, f.y + f.height + d);
+				const cv::Mat view = g(cv::Rect(0, 0, g.cols, bottom));
+				for (int neighbours : {0, 3}) {
+					std::vector<cv::Rect> want, got;
+					reference.detectMultiScale(view, want, 1.1, neighbours, 0,
+								   cv::Size(24, 24), cv::Size());
+					ours.detect(view, got, 1.1, neighbours, cv::Size(24, 24));
+					EXPECT_EQ(got, want)
+						<< clip << " frame " << index << " rows " << bottom
+						<< " neighbours " << neighbours;
+				}
+				++views;
+			}
+	});
+	if (views == 0)
+		GTEST_SKIP() << "no eval clips under " << test::data_dir();
+	std::cout << views << " views\n";
+}
+
 // With OpenCV's threads on, its candidates come in an order that varies, and so does the
 // order of its groups: the same set.
 TEST(HaarCascade, EqualsOpenCvsSetWithThreads)
