@@ -95,6 +95,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
 	target_sources(handtrack PRIVATE src/simd/runs_sse2.cpp src/simd/runs_avx2.cpp)
 	set_source_files_properties(src/simd/runs_avx2.cpp PROPERTIES COMPILE_OPTIONS -mavx2)
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_RUNS_SSE2 HANDTRACK_RUNS_AVX2)
+	# HaarCascade's stump over eight windows (src/simd/haar_avx2.cpp).
+	target_sources(handtrack PRIVATE src/simd/haar_avx2.cpp)
+	set_source_files_properties(src/simd/haar_avx2.cpp PROPERTIES COMPILE_OPTIONS
+		"-mavx2;-ffp-contract=off")
+	target_compile_definitions(handtrack PRIVATE HANDTRACK_HAAR_AVX2)
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64|arm)")
 	target_sources(handtrack PRIVATE src/simd/lbp_neon.cpp src/simd/runs_neon.cpp)
 	if(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")

@@ -1,5 +1,7 @@
 #include "handtrack/haar_cascade.hpp"
 
+#include "handtrack/lbp.hpp" // Isa
+
 #include <opencv2/core/persistence.hpp>
 
 #include <algorithm>
@@ -12,6 +14,14 @@
 
 namespace handtrack
 {
+
+namespace simd
+{
+// src/simd/haar_avx2.cpp: the windows [0, returned) of n, a multiple of 8.
+std::size_t haar_stump_avx2(const std::int32_t *sum, const int *offset, const float *norm,
+			    double *t, std::size_t n, const int (*o)[4], const float *weight,
+			    bool three, float threshold, float left, float right);
+} // namespace simd
 
 namespace
 {
@@ -273,6 +283,7 @@ void HaarCascade::reserve(cv::Size max_size)
 	norm_row_.resize(bands * w);
 	stage0_row_.resize(bands * w);
 	gate_row_.resize(bands * w);
+	row_offset_.resize(bands * w);
 	// Windows of one scale: at most every other position both ways below a factor of 2,
 	// and every position of an image at most half as large from 2 on.
 	const std::size_t windows = (w / 2 + 1) * (h / 2 + 1);
@@ -300,6 +311,33 @@ inline float stump_value(const std::int32_t *sum, const int (&o)[3][4], const fl
 
 } // namespace
 
+// t[j] += the stump's leaf for window j (at sum + offset[j]), j in [0, n).
+void HaarCascade::stump_over(const std::int32_t *sum, const int *offset, const float *norm,
+			     double *t, std::size_t n, const Node &nd) const
+{
+	const Node node = nd;
+	std::size_t j = 0;
+#if defined(HANDTRACK_HAAR_AVX2)
+	if (avx2_)
+		j = simd::haar_stump_avx2(sum, offset, norm, t, n, node.o, node.weight, node.three,
+					  node.threshold, node.left, node.right);
+#endif
+	for (; j < n; ++j)
+		t[j] += stump_value(sum + offset[j], node.o, node.weight, node.three, norm[j]) <
+					node.threshold
+				? node.left
+				: node.right;
+}
+
+bool HaarCascade::simd_available()
+{
+#if defined(HANDTRACK_HAAR_AVX2)
+	return isa_available(Isa::Avx2);
+#else
+	return false;
+#endif
+}
+
 // OpenCV's runAt from stage 1 on, for the live windows (those its first stage accepted
 // and its scan did not skip), a stage at a time over all of them: each window's sum runs
 // over its stumps in order as in OpenCV, and the windows keep their order. Returns how
@@ -311,14 +349,8 @@ std::size_t HaarCascade::later_stages(const std::int32_t *sum, int *offset, floa
 		const Stage &stage = stages_[si];
 		std::fill(t, t + live, 0.0);
 		for (const Node *nd = nodes_.data() + stage.first, *end = nd + stage.count;
-		     nd != end; ++nd) {
-			const Node n = *nd;
-			for (std::size_t j = 0; j < live; ++j)
-				t[j] += stump_value(sum + offset[j], n.o, n.weight, n.three,
-						    norm[j]) < n.threshold
-						? n.left
-						: n.right;
-		}
+		     nd != end; ++nd)
+			stump_over(sum, offset, norm, t, live, *nd);
 		std::size_t kept = 0;
 		for (std::size_t j = 0; j < live; ++j)
 			if (!(t[j] < stage.threshold)) {
@@ -353,6 +385,7 @@ void HaarCascade::detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double
 		norm_row_.resize(row_scratch);
 		stage0_row_.resize(row_scratch);
 		gate_row_.resize(row_scratch);
+		row_offset_.resize(row_scratch);
 	}
 
 	// The factors as OpenCV lists them: double products, kept as float; those whose
@@ -501,6 +534,7 @@ std::size_t HaarCascade::scan_band(const Scan &sc, int band, int begin, int end)
 	float *norm = norm_row_.data() + row_slot;
 	double *t0 = stage0_row_.data() + row_slot;
 	std::uint8_t *gate = gate_row_.data() + row_slot;
+	int *row_offset = row_offset_.data() + row_slot;
 	int *live_offset = live_offset_.data() + first_slot;
 	float *live_norm = live_norm_.data() + first_slot;
 	const std::int32_t *sum = sum_.data();
@@ -525,16 +559,11 @@ std::size_t HaarCascade::scan_band(const Scan &sc, int band, int begin, int end)
 			gate[i] = positive && norm_area_ * double(n) < 1e-1;
 			norm[i] = n;
 			t0[i] = 0.0;
+			row_offset[i] = y * stride + i * step;
 		}
 		for (const Node *nd = first_node, *nend = first_node + first.count; nd != nend;
-		     ++nd) {
-			const Node n = *nd;
-			for (int i = 0; i < windows; ++i)
-				t0[i] += stump_value(srow + i * step, n.o, n.weight, n.three,
-						     norm[i]) < n.threshold
-						 ? n.left
-						 : n.right;
-		}
+		     ++nd)
+			stump_over(sum, row_offset, norm, t0, std::size_t(windows), *nd);
 		for (int i = 0; i < windows; ++i) {
 			if (!gate[i])
 				continue;

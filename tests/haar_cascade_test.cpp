@@ -316,6 +316,34 @@ TEST(HaarCascade, RowPoolBandsGiveTheSameRectanglesInOrder)
 		GTEST_SKIP() << "no eval clips under " << test::data_dir();
 }
 
+// The AVX2 stumps (when this CPU has them; the other tests run them) and the scalar loop
+// give OpenCV's rectangles alike.
+TEST(HaarCascade, ScalarStumpsGiveTheSameRectangles)
+{
+	if (!HaarCascade::simd_available())
+		GTEST_SKIP() << "no AVX2 here: only the scalar stumps run";
+	cv::CascadeClassifier reference(cascade_path);
+	ASSERT_FALSE(reference.empty());
+	HaarCascade scalar;
+	ASSERT_TRUE(scalar.load(cascade_path));
+	scalar.use_simd(false);
+	OneThread one;
+	int frames = 0;
+	test::for_eval_frames(
+		{15, 65}, [&](const std::string &clip, int index, const cv::Mat &bgr) {
+			cv::Mat grey, g;
+			cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+			cv::resize(grey, g, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
+			for (const Search &s :
+			     {Search{}, Search{{30, 30}, {90, 90}, cv::Rect(50, 0, 220, 180)}})
+				expect_same(reference, scalar, g, s,
+					    clip + " frame " + std::to_string(index));
+			++frames;
+		});
+	if (frames == 0)
+		GTEST_SKIP() << "no eval clips under " << test::data_dir();
+}
+
 // A smaller image after a larger one, and the same again, leave the scratch as it was
 // (bench/allocations counts the face stage's allocations, 0 a frame with these kernels).
 TEST(HaarCascade, SecondCallKeepsItsResults)

@@ -37,6 +37,11 @@ public:
 	bool empty() const { return stages_.empty(); }
 	cv::Size window() const { return window_; }
 
+	// Whether this build and CPU run the stumps eight windows at a time (AVX2); use_simd
+	// false keeps the scalar loop (the same rectangles; for the tests).
+	static bool simd_available();
+	void use_simd(bool on) { avx2_ = on && simd_available(); }
+
 	// Sizes the scratch for grey images up to max_size (detect grows it when needed).
 	void reserve(cv::Size max_size);
 
@@ -76,11 +81,14 @@ private:
 	};
 	int scan(float scale, cv::Size scaled, int row_end, RowPool *pool);
 	std::size_t scan_band(const Scan &scan, int band, int begin, int end);
+	void stump_over(const std::int32_t *sum, const int *offset, const float *norm, double *t,
+			std::size_t n, const Node &node) const;
 	std::size_t later_stages(const std::int32_t *sum, int *offset, float *norm, double *t,
 				 std::size_t live) const;
 	void group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out);
 
 	cv::Size window_;
+	bool avx2_ = simd_available();
 	std::vector<Stage> stages_;
 	std::vector<Stump> stumps_;
 	std::vector<Feature> features_;
@@ -102,6 +110,7 @@ private:
 	std::vector<float> norm_row_;        // a row of windows' 1/sigma
 	std::vector<double> stage0_row_;     // their first stage's sums
 	std::vector<std::uint8_t> gate_row_; // whether the variance gate lets them in
+	std::vector<int> row_offset_;        // their integral-image offsets
 	// The windows of a scale still in the cascade: integral-image offset, 1/sigma, sum.
 	std::vector<int> live_offset_;
 	std::vector<float> live_norm_;
