@@ -236,7 +236,7 @@ if(NOT HANDTRACK_SANITIZE)
 		add_test(NAME Allocations.FastStagesMakeNone
 			COMMAND handtrack_allocations --frames 120 --warmup 60 --threads 1
 				--modes T,DT --kernels fast
-				--require-zero resize,colour,skin,background,clusters,hands)
+				--require-zero resize,colour,face,skin,background,clusters,hands)
 	endif()
 	add_library(handtrack_heap_counter SHARED bench/heap_counter.cpp)
 	foreach(tool load soak)

@@ -179,37 +179,40 @@ TEST(HaarCascade, EqualsOpenCvOnRealFrames)
 	ASSERT_TRUE(ours.load(cascade_path));
 	OneThread one;
 	int frames = 0, runs = 0, faces = 0;
-	test::for_eval_frames(
-		{0, 7, 14, 21, 28, 35, 42, 49, 56, 70, 84, 100, 125, 150, 200, 250},
-		[&](const std::string &clip, int index, const cv::Mat &bgr) {
-			cv::Mat grey;
-			cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-			for (const cv::Size size : {cv::Size(320, 240), cv::Size(640, 480)}) {
-				cv::Mat g;
-				cv::resize(grey, g, size, 0, 0, cv::INTER_AREA);
-				const std::string where = clip + " frame " + std::to_string(index);
-				const int k = size.width / 320;
-				std::vector<Search> searches = {
-					{},
-					{{24 * k, 24 * k}, {}, {}},
-					{{30 * k, 30 * k}, {90 * k, 90 * k}, {}},
-					{{36 * k, 36 * k},
-					 {70 * k, 70 * k},
-					 cv::Rect(60 * k, 10 * k, 180 * k, 150 * k)},
-					{{}, {}, cv::Rect(17 * k + 1, 3 * k, 201 * k, 133 * k + 1)},
-				};
-				// The large size costs most: a third of the frames, three searches.
-				if (k == 2 && frames % 3 != 0)
-					continue;
-				if (k == 2)
-					searches.resize(3);
-				for (const Search &s : searches) {
-					faces += expect_same(reference, ours, g, s, where);
-					++runs;
-				}
+	// Under emulation (5 to 70 times slower), two frames a clip.
+	const std::vector<int> wanted =
+		test::emulated() ? std::vector<int>{0, 50}
+				 : std::vector<int>{0,  7,  14, 21,  28,  35,  42,  49,
+						    56, 70, 84, 100, 125, 150, 200, 250};
+	test::for_eval_frames(wanted, [&](const std::string &clip, int index, const cv::Mat &bgr) {
+		cv::Mat grey;
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		for (const cv::Size size : {cv::Size(320, 240), cv::Size(640, 480)}) {
+			cv::Mat g;
+			cv::resize(grey, g, size, 0, 0, cv::INTER_AREA);
+			const std::string where = clip + " frame " + std::to_string(index);
+			const int k = size.width / 320;
+			std::vector<Search> searches = {
+				{},
+				{{24 * k, 24 * k}, {}, {}},
+				{{30 * k, 30 * k}, {90 * k, 90 * k}, {}},
+				{{36 * k, 36 * k},
+				 {70 * k, 70 * k},
+				 cv::Rect(60 * k, 10 * k, 180 * k, 150 * k)},
+				{{}, {}, cv::Rect(17 * k + 1, 3 * k, 201 * k, 133 * k + 1)},
+			};
+			// The large size costs most: a third of the frames, three searches.
+			if (k == 2 && frames % 3 != 0)
+				continue;
+			if (k == 2)
+				searches.resize(3);
+			for (const Search &s : searches) {
+				faces += expect_same(reference, ours, g, s, where);
+				++runs;
 			}
-			++frames;
-		});
+		}
+		++frames;
+	});
 	if (frames == 0)
 		GTEST_SKIP() << "no eval clips under " << test::data_dir();
 	EXPECT_GT(faces, 0);
