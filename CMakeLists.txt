@@ -75,6 +75,12 @@ target_compile_definitions(handtrack PUBLIC HANDTRACK_VERSION="${PROJECT_VERSION
 	HANDTRACK_DEFAULT_MODEL="${CMAKE_SOURCE_DIR}/models/hand_detector.yml.gz"
 	HANDTRACK_DEFAULT_PROFILES="${CMAKE_SOURCE_DIR}/profiles/profiles.json")
 
+# The Haar cascade repeats OpenCV's float and double expressions one rounding at a time, to
+# give its rectangles exactly: no fused multiply-add, whatever the target's default; and no errno
+# from sqrt (its argument is positive), which would keep its row loops from vectorising.
+set_source_files_properties(src/haar_cascade.cpp PROPERTIES COMPILE_OPTIONS
+	"-ffp-contract=off;-fno-math-errno")
+
 # LBP kernels: one generic source (src/simd/lbp_kernel.hpp) compiled once per
 # instruction set; src/lbp.cpp picks one at run time.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
@@ -89,6 +95,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
 	target_sources(handtrack PRIVATE src/simd/runs_sse2.cpp src/simd/runs_avx2.cpp)
 	set_source_files_properties(src/simd/runs_avx2.cpp PROPERTIES COMPILE_OPTIONS -mavx2)
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_RUNS_SSE2 HANDTRACK_RUNS_AVX2)
+	# HaarCascade's stump over eight windows (src/simd/haar_avx2.cpp).
+	target_sources(handtrack PRIVATE src/simd/haar_avx2.cpp)
+	set_source_files_properties(src/simd/haar_avx2.cpp PROPERTIES COMPILE_OPTIONS
+		"-mavx2;-ffp-contract=off")
+	target_compile_definitions(handtrack PRIVATE HANDTRACK_HAAR_AVX2)
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64|arm)")
 	target_sources(handtrack PRIVATE src/simd/lbp_neon.cpp src/simd/runs_neon.cpp)
 	if(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
@@ -225,7 +236,7 @@ if(NOT HANDTRACK_SANITIZE)
 		add_test(NAME Allocations.FastStagesMakeNone
 			COMMAND handtrack_allocations --frames 120 --warmup 60 --threads 1
 				--modes T,DT --kernels fast
-				--require-zero resize,colour,skin,background,clusters,hands)
+				--require-zero resize,colour,face,skin,background,clusters,hands)
 	endif()
 	add_library(handtrack_heap_counter SHARED bench/heap_counter.cpp)
 	foreach(tool load soak)
@@ -246,7 +257,7 @@ if(benchmark_FOUND)
 	target_include_directories(handtrack_bench PRIVATE tests)
 	target_compile_definitions(handtrack_bench PRIVATE HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 	target_sources(handtrack_bench PRIVATE bench/colour_bench.cpp bench/morphology_bench.cpp
-	bench/template_match_bench.cpp)
+		bench/template_match_bench.cpp bench/cascade_bench.cpp)
 endif()
 
 # Installation: the daemon and the tool, and what they load at run time beside them

@@ -6,6 +6,8 @@
 #pragma once
 
 #include "handtrack/config.hpp"
+#include "handtrack/haar_cascade.hpp"
+#include "handtrack/row_pool.hpp"
 
 #include <opencv2/core.hpp>
 #include <opencv2/objdetect.hpp>
@@ -19,9 +21,12 @@ namespace handtrack
 class FaceDetector
 {
 public:
-	// search_around_face: use config.search_margin_widths (the fast kernels);
-	// false searches the whole area every time (the reference).
-	explicit FaceDetector(const FaceConfig &config, bool search_around_face = true);
+	// search_around_face: the fast kernels: use config.search_margin_widths, and run the
+	// cascade with HaarCascade (OpenCV's rectangles without its allocations); false
+	// searches the whole area every time with cv::CascadeClassifier (the reference).
+	// rows: HaarCascade's rows of windows are cut into its bands (fast kernels only).
+	explicit FaceDetector(const FaceConfig &config, bool search_around_face = true,
+			      RowPool *rows = nullptr);
 	// False (with *error) when the cascade file cannot be loaded.
 	bool load(std::string *error);
 
@@ -43,8 +48,11 @@ private:
 
 	FaceConfig config_;
 	bool search_around_face_;
+	bool own_cascade_;
 	long full_searches_ = 0, local_searches_ = 0;
-	cv::CascadeClassifier cascade_;
+	cv::CascadeClassifier cascade_; // the reference kernels
+	HaarCascade fast_cascade_;      // the fast kernels
+	RowPool *rows_;
 	std::optional<cv::Rect> last_;
 	std::vector<cv::Rect> faces_;
 	long frame_ = 0;

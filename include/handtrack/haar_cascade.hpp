@@ -1,0 +1,129 @@
+// A Viola-Jones detector for OpenCV's stump-based Haar cascades (the face stage's
+// haarcascade_frontalface_default.xml) that gives the rectangles of
+// cv::CascadeClassifier::detectMultiScale(grey, out, scale_factor, min_neighbors, 0,
+// min_size, max_size) of OpenCV 4.6 exactly, without its heap traffic: OpenCV resizes into
+// new buffers per scale, grows its candidate and grouping vectors and starts thread-pool
+// tasks on every call (about 26 allocations a frame); here every buffer is sized once, for
+// the largest image seen, and a later call on an image no larger allocates nothing.
+//
+// Exact because each step is OpenCV's arithmetic: the same scale list (float factors, the
+// nearest size when none fits min/max), the bilinear resize of INTER_LINEAR_EXACT in 8.8
+// fixed point, 32-bit integral images (the squares wrap modulo 2^32 as OpenCV's int
+// sums do; a window's difference is exact), the variance gate on the 22x22 inner
+// rectangle, float feature sums and stump thresholds, double stage sums, the same window
+// steps and skip, then groupRectangles' partition, rounding and inner-rectangle filter.
+// tests/haar_cascade_test.cpp compares the rectangles with OpenCV's on real frames.
+//
+// One object is not safe to call from two threads at once (it keeps its scratch).
+#pragma once
+
+#include "handtrack/row_pool.hpp"
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace handtrack
+{
+
+class HaarCascade
+{
+public:
+	// False (with *error) when the file cannot be read or holds something other than a
+	// BOOST cascade of HAAR stumps without tilted features.
+	bool load(const std::string &path, std::string *error = nullptr);
+	bool empty() const { return stages_.empty(); }
+	cv::Size window() const { return window_; }
+
+	// Whether this build and CPU run the stumps eight windows at a time (AVX2); use_simd
+	// false keeps the scalar loop (the same rectangles; for the tests).
+	static bool simd_available();
+	void use_simd(bool on) { avx2_ = on && simd_available(); }
+
+	// Sizes the scratch for grey images up to max_size (detect grows it when needed).
+	void reserve(cv::Size max_size);
+
+	// grey: CV_8UC1, a view of a larger Mat too. max_size 0x0: the image's size. The order
+	// of the rectangles is OpenCV's with one thread (cv::setNumThreads(1)); with more, its
+	// order varies and only the set is the same. pool: the rows of windows of each scale
+	// are cut into its bands (the same rectangles in the same order).
+	void detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double scale_factor,
+		    int min_neighbors, cv::Size min_size = cv::Size(),
+		    cv::Size max_size = cv::Size(), RowPool *pool = nullptr);
+
+private:
+	struct Stump {
+		int feature;
+		float threshold, left, right;
+	};
+	struct Stage {
+		int first, count;
+		float threshold;
+	};
+	struct Feature {
+		cv::Rect rect[3];
+		float weight[3];
+	};
+	// A stump with its feature's rectangles as offsets into the integral image (rows of
+	// stride_), in stump order: one stream through memory per window.
+	struct Node {
+		int o[3][4];
+		float weight[3];
+		float threshold, left, right;
+		bool three; // a third rectangle (weight not 0)
+	};
+
+	void set_stride(int stride);
+	struct Scan {
+		int ww, step, windows; // window positions across, the step, windows a row
+	};
+	int scan(float scale, cv::Size scaled, int row_end, RowPool *pool);
+	std::size_t scan_band(const Scan &scan, int band, int begin, int end);
+	void stump_over(const std::int32_t *sum, const int *offset, const float *norm, double *t,
+			std::size_t n, const Node &node) const;
+	std::size_t later_stages(const std::int32_t *sum, int *offset, float *norm, double *t,
+				 std::size_t live) const;
+	void group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out);
+
+	cv::Size window_;
+	bool avx2_ = simd_available();
+	std::vector<Stage> stages_;
+	std::vector<Stump> stumps_;
+	std::vector<Feature> features_;
+	std::vector<Node> nodes_;
+	int norm_[4] = {}; // the variance rectangle's offsets
+	double norm_area_ = 0.0;
+
+	// Scratch.
+	cv::Size capacity_;
+	int stride_ = 0;
+	std::vector<float> scales_;
+	std::vector<std::uint8_t> scaled_;
+	std::vector<std::uint16_t> rows_;
+	std::vector<int> x_offset_, x_coeff_;
+	std::vector<std::int32_t> sum_;
+	std::vector<std::uint32_t> sq_;
+	std::vector<std::size_t> band_live_; // per band of a RowPool run
+	std::vector<int> band_first_row_;
+	std::vector<float> norm_row_;        // a row of windows' 1/sigma
+	std::vector<double> stage0_row_;     // their first stage's sums
+	std::vector<std::uint8_t> gate_row_; // whether the variance gate lets them in
+	std::vector<int> row_offset_;        // their integral-image offsets
+	// The windows of a scale still in the cascade: integral-image offset, 1/sigma, sum.
+	std::vector<int> live_offset_;
+	std::vector<float> live_norm_;
+	std::vector<double> live_sum_;
+	std::vector<cv::Rect> candidates_;
+	std::vector<int> parent_, rank_, label_, count_;
+	std::vector<cv::Rect> totals_;
+};
+
+// cv::resize(src, dst, size, 0, 0, cv::INTER_LINEAR_EXACT) for CV_8UC1 into dst, a buffer of
+// size.area() bytes (rows packed), with rows (2 * size.width uint16) and x_offset, x_coeff
+// (2 * size.width ints) as scratch. Exposed for its test.
+void linear_exact_resize(const cv::Mat &src, cv::Size size, std::uint8_t *dst, std::uint16_t *rows,
+			 int *x_offset, int *x_coeff);
+
+} // namespace handtrack
