@@ -180,6 +180,11 @@ void CaptureThread::loop()
 			}
 			if (!options_.loop || !reopen_)
 				break;
+			if (source_->rewind())
+				continue;
+			// The ended source is closed before the next is opened, so that the two
+			// are never held at once.
+			swap_source(nullptr);
 			std::string why;
 			std::unique_ptr<FrameSource> next = reopen_(&why);
 			if (!next) {

@@ -38,6 +38,13 @@ public:
 		info.truth = truth;
 		return true;
 	}
+	// Opening the scene again would render its backgrounds and textures again: 10 MB above
+	// the daemon's running resident set, at every loop.
+	bool rewind() override
+	{
+		next_ = 0;
+		return true;
+	}
 	std::string describe() const override { return "synthetic:" + scene_.name(); }
 	double fps() const override { return scene_.fps(); }
 	cv::Size size() const override { return scene_.size(); }
@@ -78,6 +85,7 @@ public:
 	std::string lost_reason() const override { return inner_->lost_reason(); }
 	std::string end_error() const override { return inner_->end_error(); }
 	bool replays_recording() const override { return inner_->replays_recording(); }
+	bool rewind() override { return inner_->rewind(); }
 	void interrupt() override { inner_->interrupt(); }
 	SourceCounters counters() const override { return inner_->counters(); }
 	std::string describe() const override

@@ -88,6 +88,9 @@ public:
 	// daemon reports as they are and paces to, and it waits for the tracker, so that a replay
 	// gives the reports of the run it recorded.
 	virtual bool replays_recording() const { return false; }
+	// After the last frame: back to the first, for --loop, and true; false if the source
+	// cannot, and is opened again instead.
+	virtual bool rewind() { return false; }
 	// From another thread: make a blocked read return false soon (the daemon is stopping).
 	virtual void interrupt() {}
 	virtual SourceCounters counters() const { return {}; }
