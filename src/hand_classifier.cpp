@@ -76,12 +76,103 @@ namespace
 {
 
 // What a classifier is; outside Impl so that the helpers below can fill it.
+// A random forest as its votes need it: OpenCV keeps 32 bytes a node and 24 a split (with
+// the vectors' spare capacity, 7 MB of the daemon's resident set for the shipped model of
+// 169,000 nodes); this keeps 10 bytes a node. Each tree is laid out depth first, so a
+// node's left child is the next node; right == 0 (never a child's index) marks a leaf.
+class CompactForest
+{
+public:
+	// False if the forest has categorical splits (subsets), which this does not walk.
+	bool build(const cv::ml::RTrees &forest)
+	{
+		if (!forest.getSubsets().empty() || forest.getRoots().empty())
+			return false;
+		// The class labels (row 0 of the votes) name what a leaf's class index is.
+		const int n = forest.getVarCount();
+		cv::Mat votes;
+		forest.getVotes(cv::Mat::zeros(1, n, CV_32F), votes, 0);
+		std::vector<int> labels(size_t(votes.cols));
+		for (int j = 0; j < votes.cols; ++j)
+			labels[size_t(j)] = votes.at<int>(0, j);
+		const auto &nodes = forest.getNodes();
+		const auto &splits = forest.getSplits();
+		roots_.clear();
+		threshold_.clear();
+		right_.clear();
+		var_.clear();
+		threshold_.reserve(nodes.size());
+		right_.reserve(nodes.size());
+		var_.reserve(nodes.size());
+		std::vector<std::pair<int, std::size_t>> pending; // node, its parent's slot
+		for (int root : forest.getRoots()) {
+			roots_.push_back(std::uint32_t(var_.size()));
+			pending.assign(1, {root, SIZE_MAX});
+			while (!pending.empty()) {
+				const auto [at, parent] = pending.back();
+				pending.pop_back();
+				const std::size_t slot = var_.size();
+				// A right child; a left one follows its parent.
+				if (parent != SIZE_MAX)
+					right_[parent] = std::uint32_t(slot);
+				const cv::ml::DTrees::Node &node = nodes[size_t(at)];
+				if (node.split < 0) {
+					const int label = labels.at(size_t(node.classIdx));
+					threshold_.push_back(0.0f);
+					right_.push_back(0);
+					var_.push_back(label == 1 ? 1 : 0);
+					continue;
+				}
+				const cv::ml::DTrees::Split &split = splits[size_t(node.split)];
+				if (split.varIdx < 0 || split.varIdx >= n || n > 65535)
+					return false;
+				threshold_.push_back(split.c);
+				right_.push_back(0); // filled when the right child is laid out
+				var_.push_back(std::uint16_t(split.varIdx));
+				pending.push_back({node.right, slot});
+				pending.push_back({node.left, SIZE_MAX});
+			}
+		}
+		if (var_.size() >= std::size_t(UINT32_MAX))
+			return false;
+		threshold_.shrink_to_fit();
+		right_.shrink_to_fit();
+		var_.shrink_to_fit();
+		return true;
+	}
+	bool empty() const { return roots_.empty(); }
+
+	// The fraction of trees whose leaf is labelled 1, as RTrees::getVotes counts them: an
+	// ordered split sends a value <= its threshold left (DTrees' first split of a node,
+	// surrogates unused). OpenCV's missing-value marker (FLT_MAX) is not looked for:
+	// feature rows are fractions.
+	float score(const float *row) const
+	{
+		int hand = 0;
+		for (std::uint32_t at : roots_) {
+			while (right_[at] != 0)
+				at = row[var_[at]] <= threshold_[at] ? at + 1 : right_[at];
+			hand += var_[at];
+		}
+		return float(hand) / float(roots_.size());
+	}
+
+private:
+	std::vector<std::uint32_t> roots_;
+	std::vector<float> threshold_;
+	std::vector<std::uint32_t> right_;
+	std::vector<std::uint16_t> var_; // a leaf: 1 if it votes hand
+};
+
 struct Model {
 	FeatureSpec features;
 	ClassifierSpec spec;
 	FeatureScaling scaling;
 	double svm_c = 0.0, svm_gamma = 0.0;
-	cv::Ptr<cv::ml::RTrees> forest; // one of the two
+	// A forest: OpenCV's (kept after training, for save) and the compact one that scores.
+	// A loaded forest keeps only the compact one.
+	cv::Ptr<cv::ml::RTrees> forest;
+	CompactForest compact;
 	cv::Ptr<cv::ml::SVM> svm;
 };
 
@@ -370,6 +461,7 @@ HandClassifier::train(const FeatureSpec &features, const ClassifierSpec &spec, c
 				fail(error, "the random forest failed to train");
 				return nullptr;
 			}
+			c->impl_->compact.build(*c->impl_->forest);
 			report(progress, "training forest", 1.0);
 		} else if (!train_svm(spec, rows, labels, progress, *c->impl_, error)) {
 			return nullptr;
@@ -385,6 +477,8 @@ HandClassifier::train(const FeatureSpec &features, const ClassifierSpec &spec, c
 float HandClassifier::score(const float *row) const
 {
 	const int n = feature_length(impl_->features);
+	if (!impl_->compact.empty())
+		return impl_->compact.score(row);
 	if (impl_->forest) {
 		// getVotes: row 0 holds the class labels, row 1 each class's count
 		// of trees. predict() would give the majority label, and
@@ -414,6 +508,9 @@ float HandClassifier::score(const float *row) const
 
 bool HandClassifier::save(const std::string &path, std::string *error) const
 {
+	if (!impl_->forest && !impl_->svm)
+		return fail(error, path + ": a loaded forest is kept only as its votes need it; "
+					  "save the classifier that was trained");
 	try {
 		cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
 		if (!fs.isOpened())
@@ -613,6 +710,10 @@ std::unique_ptr<HandClassifier> HandClassifier::load(const std::string &path, st
 					    " features");
 			return nullptr;
 		}
+		// What OpenCV's forest holds beyond the votes (and its vectors' spare
+		// capacity) is 5 MB of the daemon's heap with the shipped model.
+		if (impl.forest && impl.compact.build(*impl.forest))
+			impl.forest.release();
 	} catch (const cv::Exception &e) {
 		fail(error, path + ": unreadable model file: OpenCV: " + e.what());
 		return nullptr;

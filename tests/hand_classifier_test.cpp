@@ -1,6 +1,7 @@
 // The hand/non-hand classifiers (hand_classifier.hpp) on synthetic rows with a
 // known structure: which columns carry the class, and how.
 #include "handtrack/hand_classifier.hpp"
+#include "handtrack/hand_detector.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/ml.hpp>
@@ -293,6 +294,52 @@ TEST(HandClassifierForest, ScoreIsTheFractionOfTreesVotingHand)
 	}
 	// The rows are noisy enough that the trees disagree somewhere.
 	EXPECT_GT(fractional, 0);
+}
+
+// A loaded forest scores from its compact copy (OpenCV's is let go): the shipped model's
+// scores must be OpenCV's own vote fractions, on rows shaped like its features (256-bin
+// histograms summing to 1, mostly near-empty bins, some rows sparse).
+TEST(HandClassifierForest, ALoadedForestVotesAsOpenCvDoes)
+{
+	const std::string path = handtrack::default_model_path();
+	std::string error;
+	auto c = HandClassifier::load(path, &error);
+	ASSERT_TRUE(c) << error;
+	cv::FileStorage fs(path, cv::FileStorage::READ);
+	auto forest = cv::ml::RTrees::create();
+	forest->read(fs["model"]);
+	const int n = forest->getVarCount();
+	ASSERT_EQ(n, handtrack::feature_length(c->features()));
+	std::mt19937 rng(7);
+	std::exponential_distribution<float> mass(1.0f);
+	std::uniform_int_distribution<int> sparse(0, 3);
+	int fractional = 0;
+	cv::Mat row(1, n, CV_32F), votes;
+	for (int i = 0; i < 1500; ++i) {
+		float sum = 0.0f;
+		const bool few = sparse(rng) == 0;
+		for (int j = 0; j < n; ++j) {
+			const float m = mass(rng);
+			row.at<float>(j) = few && m < 2.5f ? 0.0f : m * m;
+			sum += row.at<float>(j);
+		}
+		if (sum > 0.0f)
+			row /= sum;
+		forest->getVotes(row, votes, 0);
+		int hand = 0, total = 0;
+		for (int j = 0; j < votes.cols; ++j) {
+			total += votes.at<int>(1, j);
+			hand += votes.at<int>(0, j) == 1 ? votes.at<int>(1, j) : 0;
+		}
+		const float score = c->score(row.ptr<float>());
+		ASSERT_EQ(score, float(hand) / float(total)) << "row " << i;
+		fractional += score > 0.0f && score < 1.0f;
+	}
+	EXPECT_GT(fractional, 100);
+	// What OpenCV's form held is gone: the loaded forest is not saved again.
+	const ModelDir dir;
+	EXPECT_FALSE(c->save(dir.file("again.yml"), &error));
+	EXPECT_NE(error.find("save the classifier that was trained"), std::string::npos) << error;
 }
 
 TEST(HandClassifierForest, TrainingIsDeterministicPerSeedAndKeepsTheRng)

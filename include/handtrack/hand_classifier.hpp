@@ -69,6 +69,8 @@ public:
 	train(const FeatureSpec &features, const ClassifierSpec &spec, const cv::Mat &rows,
 	      const std::vector<int> &labels, const ProgressFn &progress, std::string *error);
 	static std::unique_ptr<HandClassifier> load(const std::string &path, std::string *error);
+	// A trained classifier or a loaded SVM; a loaded forest keeps only what its votes
+	// need (a fifth of OpenCV's form), and is not saved again.
 	bool save(const std::string &path, std::string *error) const;
 	~HandClassifier();
 
