@@ -18,6 +18,10 @@
 #include <type_traits>
 #include <variant>
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
 using namespace handtrack;
 
 namespace
@@ -123,10 +127,27 @@ int check_config(const std::string &path)
 	return kExitOk;
 }
 
+// glibc's malloc set for a daemon of a few threads whose memory is its board's budget
+// (docs/results/performance.md, "The daemon: latency and memory"). One arena: each thread
+// that allocates would otherwise get its own, and memory one thread freed (the model file
+// parsed at start, a scene's textures) could not serve another's allocations. A fixed mmap
+// threshold: glibc raises it to the size of each large block freed (up to 32 MB), so that
+// once the model loader freed its buffers every frame-sized buffer came from the arena and
+// stayed there after it was freed; a block of 128 KiB or more (a frame, a mask) is mapped and
+// given back when freed. Together 12 MB of resident set for phone-mid DTL.
+void tune_malloc()
+{
+#ifdef __GLIBC__
+	mallopt(M_ARENA_MAX, 1);
+	mallopt(M_MMAP_THRESHOLD, 128 * 1024);
+#endif
+}
+
 } // namespace
 
 int main(int argc, char **argv)
 {
+	tune_malloc();
 	CLI::App app{"handtrackd " HANDTRACK_VERSION
 		     ": track the signer's RIGHT and LEFT hand and publish both over a UNIX "
 		     "socket (newline-delimited JSON, docs/PROTOCOL.md)"};
