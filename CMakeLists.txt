@@ -65,7 +65,10 @@ endif()
 file(GLOB HANDTRACK_SOURCES CONFIGURE_DEPENDS src/*.cpp platform/*.cpp)
 # The file: source's plugin entry and handtrackd's loader of it (below) are not library code.
 list(REMOVE_ITEM HANDTRACK_SOURCES "${CMAKE_SOURCE_DIR}/src/file_source_plugin.cpp"
-	"${CMAKE_SOURCE_DIR}/platform/file_source_loader.cpp")
+	"${CMAKE_SOURCE_DIR}/platform/file_source_loader.cpp"
+	"${CMAKE_SOURCE_DIR}/platform/libcamera_source_plugin.cpp"
+	"${CMAKE_SOURCE_DIR}/platform/libcamera_source_loader.cpp"
+	"${CMAKE_SOURCE_DIR}/platform/plugin_loader.cpp")
 add_library(handtrack STATIC ${HANDTRACK_SOURCES})
 target_include_directories(handtrack PUBLIC include PRIVATE src platform
 	${TOMLPLUSPLUS_INCLUDE_DIR})
@@ -117,7 +120,8 @@ target_link_libraries(handtrack-tool PRIVATE handtrack CLI11::CLI11)
 # The plugin sits at the same path relative to the binary in the build and installed trees.
 file(RELATIVE_PATH HANDTRACK_PLUGIN_DIR "/prefix/${CMAKE_INSTALL_BINDIR}"
 	"/prefix/${CMAKE_INSTALL_LIBDIR}/handtrack")
-add_executable(handtrackd tools/handtrackd.cpp platform/file_source_loader.cpp)
+add_executable(handtrackd tools/handtrackd.cpp platform/file_source_loader.cpp
+	platform/libcamera_source_loader.cpp platform/plugin_loader.cpp)
 target_include_directories(handtrackd PRIVATE platform)
 target_link_libraries(handtrackd PRIVATE handtrack CLI11::CLI11 ${CMAKE_DL_LIBS})
 target_link_options(handtrackd PRIVATE LINKER:--as-needed)
@@ -130,6 +134,19 @@ cmake_path(ABSOLUTE_PATH HANDTRACK_PLUGIN_DIR BASE_DIRECTORY "${CMAKE_BINARY_DIR
 set_target_properties(handtrack_file_source PROPERTIES PREFIX "" OUTPUT_NAME file_source
 	CXX_VISIBILITY_PRESET hidden LIBRARY_OUTPUT_DIRECTORY "${HANDTRACK_PLUGIN_BUILD_DIR}")
 add_dependencies(handtrackd handtrack_file_source)
+# The libcamera: source likewise (platform/libcamera_source.hpp): libcamera brings GnuTLS,
+# LTTng (with two threads of its own), libdw and more, 5 MB of the daemon's resident set. The
+# plugin holds its own copy of the V4L2 negotiation and pixel conversion it shares with v4l2:.
+add_library(handtrack_libcamera_source MODULE platform/libcamera_source.cpp
+	platform/libcamera_source_plugin.cpp platform/v4l2_source.cpp platform/v4l2_camera.cpp
+	platform/v4l2_io.cpp platform/pixel_convert.cpp)
+target_include_directories(handtrack_libcamera_source PRIVATE include platform)
+target_link_libraries(handtrack_libcamera_source PRIVATE PkgConfig::LIBCAMERA
+	PkgConfig::TURBOJPEG opencv_imgproc opencv_core)
+target_link_options(handtrack_libcamera_source PRIVATE LINKER:--no-undefined)
+set_target_properties(handtrack_libcamera_source PROPERTIES PREFIX "" OUTPUT_NAME libcamera_source
+	CXX_VISIBILITY_PRESET hidden LIBRARY_OUTPUT_DIRECTORY "${HANDTRACK_PLUGIN_BUILD_DIR}")
+add_dependencies(handtrackd handtrack_libcamera_source)
 
 # The V4L2 test producer (scripts/vm-test): writes a clip's frames into a v4l2loopback device,
 # in lockstep with handtrackd's reports. A test tool, not part of the daemon.
@@ -251,7 +268,8 @@ endif()
 # Installation: the daemon and the tool, and what they load at run time beside them
 # (src/data_files.cpp finds PREFIX/share/handtrack from PREFIX/bin).
 install(TARGETS handtrackd handtrack-tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(TARGETS handtrack_file_source LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/handtrack)
+install(TARGETS handtrack_file_source handtrack_libcamera_source
+	LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/handtrack)
 install(FILES models/hand_detector.yml.gz DESTINATION ${CMAKE_INSTALL_DATADIR}/handtrack/models)
 install(FILES profiles/profiles.json DESTINATION ${CMAKE_INSTALL_DATADIR}/handtrack/profiles)
 install(FILES docs/PROTOCOL.md docs/protocol.schema.json examples/client.py

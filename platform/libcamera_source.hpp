@@ -48,4 +48,17 @@ std::vector<std::string> list_libcamera_cameras();
 // The first libcamera camera as a URI; empty if none.
 std::string first_libcamera_uri();
 
+// handtrackd maps libcamera (with GnuTLS, LTTng, libdw and more, 5 MB of its resident set) only
+// for a libcamera: source or a camera search: the three functions above come from a plugin,
+// libcamera_source.so (platform/libcamera_source_plugin.cpp), through
+// platform/libcamera_source_loader.cpp, which defines them in the executable. Its one entry
+// point, found by name with dlsym, gives them; no exception crosses it.
+struct LibcameraEntries {
+	FrameSource *(*open)(std::string_view text, const SourceHints &hints, std::string *error);
+	std::vector<std::string> (*list)();
+	std::string (*first)();
+};
+using LibcameraEntry = const LibcameraEntries *();
+inline constexpr const char *kLibcameraEntry = "handtrack_libcamera_source";
+
 } // namespace handtrack

@@ -198,7 +198,8 @@ TEST_F(DaemonTest, MapsNoVideoCodecLibrariesUnlessItReadsAFile)
 {
 	// OpenCV's videoio and imgcodecs, with GDAL, GDCM, FFmpeg and the rest behind them, were
 	// half of the daemon's resident memory: it encodes its overlay without them and loads
-	// them, through its file-source plugin, only for a file: source.
+	// them, through its file-source plugin, only for a file: source. libcamera (GnuTLS,
+	// LTTng, ...) likewise comes from a plugin, for a libcamera: source or a camera search.
 	const std::string overlay = dir_.path() + "/overlay";
 	ASSERT_TRUE(fs::create_directory(overlay));
 	{
@@ -209,8 +210,9 @@ TEST_F(DaemonTest, MapsNoVideoCodecLibrariesUnlessItReadsAFile)
 			ASSERT_TRUE(c->next_of("HANDS")) << d->log();
 		const std::vector<std::string> files = mapped_files(d->pid());
 		ASSERT_TRUE(maps_any(files, "libopencv_core")) << "the maps were not read";
-		for (const char *library : {"libopencv_videoio", "libopencv_imgcodecs", "libgdal",
-					    "libavcodec", "file_source.so"})
+		for (const char *library :
+		     {"libopencv_videoio", "libopencv_imgcodecs", "libgdal", "libavcodec",
+		      "file_source.so", "libcamera", "libgnutls", "liblttng-ust"})
 			EXPECT_FALSE(maps_any(files, library)) << library;
 	}
 	const fs::path clip = data_dir() / "eval/clips/slp_soup.mp4";
