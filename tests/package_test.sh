@@ -23,7 +23,7 @@ for f in ./usr/bin/handtrackd ./usr/bin/handtrack \
 	./usr/share/doc/handtrack/PROTOCOL.md ./usr/share/doc/handtrack/protocol.schema.json \
 	./usr/lib/systemd/system/handtrackd.service ./usr/lib/systemd/system/handtrackd.socket \
 	./usr/lib/sysusers.d/handtrack.conf ./etc/handtrack/handtrackd.toml \
-	./usr/lib/handtrack/file_source.so; do
+	./usr/lib/handtrack/file_source.so ./usr/lib/handtrack/libcamera_source.so; do
 	grep -qx -- "$f" <<<"$contents" || fail "$f is not in the package"
 done
 # Nothing from the build or test tree: only the two programs are executables in it.
