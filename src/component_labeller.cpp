@@ -138,12 +138,12 @@ ComponentLabeller::ComponentLabeller(cv::Size max_size) : max_size_(max_size)
 	const std::size_t max_runs = static_cast<std::size_t>(max_size.height) * half_cols;
 	max_components_ = half_cols * half_rows;
 	row_first_.resize(static_cast<std::size_t>(max_size.height) + 1);
-	starts_.resize(max_runs);
-	ends_.resize(max_runs);
-	parent_.resize(max_runs);
-	run_component_.resize(max_runs);
-	sums_.resize(max_components_);
-	final_label_.resize(max_components_);
+	starts_ = std::make_unique_for_overwrite<int[]>(max_runs);
+	ends_ = std::make_unique_for_overwrite<int[]>(max_runs);
+	parent_ = std::make_unique_for_overwrite<int[]>(max_runs);
+	run_component_ = std::make_unique_for_overwrite<int[]>(max_runs);
+	sums_ = std::make_unique_for_overwrite<Sums[]>(max_components_);
+	final_label_ = std::make_unique_for_overwrite<int[]>(max_components_);
 	survivors_.reserve(max_components_);
 }
 
@@ -152,8 +152,8 @@ void ComponentLabeller::find_runs(const cv::Mat &mask, RowRuns row_runs)
 	int total = 0;
 	for (int y = 0; y < mask.rows; ++y) {
 		row_first_[y] = total;
-		total += row_runs(mask.ptr<std::uint8_t>(y), mask.cols, starts_.data() + total,
-				  ends_.data() + total);
+		total += row_runs(mask.ptr<std::uint8_t>(y), mask.cols, starts_.get() + total,
+				  ends_.get() + total);
 	}
 	row_first_[mask.rows] = total;
 	for (int r = 0; r < total; ++r)
@@ -162,7 +162,7 @@ void ComponentLabeller::find_runs(const cv::Mat &mask, RowRuns row_runs)
 
 void ComponentLabeller::union_rows(int rows)
 {
-	int *const parent = parent_.data();
+	int *const parent = parent_.get();
 	const auto root = [parent](int r) {
 		// Path halving: parents only ever move to smaller indices, so this
 		// keeps parent[r] <= r.

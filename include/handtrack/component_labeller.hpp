@@ -32,6 +32,7 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -79,16 +80,21 @@ private:
 
 	cv::Size max_size_;
 	std::size_t max_components_ = 0;
+	// The worst case's room, left uninitialised: each entry is written before it is read, and
+	// pages never written are never resident (zero-filled vectors held 2 MB of the daemon's
+	// resident set at 320x240, where a frame writes a few thousand runs).
+	template <typename T> using Room = std::unique_ptr<T[]>;
 	// Runs of row y are [row_first_[y], row_first_[y + 1]), pixels
 	// [starts_[r], ends_[r]).
-	std::vector<int> row_first_, starts_, ends_;
+	std::vector<int> row_first_;
+	Room<int> starts_, ends_;
 	// Union-find over runs: a root is its component's first run (union keeps
 	// the smaller index), so parent_[r] <= r always.
-	std::vector<int> parent_;
-	std::vector<int> run_component_; // component index of each run, 0..K-1
-	std::vector<Sums> sums_;
-	std::vector<int> final_label_; // per component: 1..survivors, or 0
-	std::vector<int> survivors_;   // components kept, in output order
+	Room<int> parent_;
+	Room<int> run_component_; // component index of each run, 0..K-1
+	Room<Sums> sums_;
+	Room<int> final_label_;      // per component: 1..survivors, or 0
+	std::vector<int> survivors_; // components kept, in output order
 };
 
 // The scalar reference and test oracle: the same labels and components, by
