@@ -227,6 +227,49 @@ TEST_F(DaemonTest, MapsNoVideoCodecLibrariesUnlessItReadsAFile)
 	EXPECT_TRUE(maps_any(files, "libopencv_videoio"));
 }
 
+// A field of /proc/PID/status in kB (VmHWM, VmRSS); -1 if it cannot be read.
+long status_kb(pid_t pid, const std::string &field)
+{
+	std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+	for (std::string line; std::getline(status, line);)
+		if (line.rfind(field + ":", 0) == 0)
+			return std::stol(line.substr(field.size() + 1));
+	return -1;
+}
+
+TEST_F(DaemonTest, PhoneMidDetectionPeakResidentSetIsNearItsProfilesMemory)
+{
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+	GTEST_SKIP() << "a sanitizer's shadow memory and allocator are not the daemon's";
+#endif
+	if (emulated())
+		GTEST_SKIP() << "under emulation the resident set is the emulator's too";
+	// memory_mb (profiles/profiles.json) is the daemon's peak resident set on that board,
+	// here in the unit of docs/results/performance.md (VmHWM's kB / 1000). phone-mid DTL on
+	// the synthetic scene, past its first loop (frame 120, where the scene was rendered
+	// again) and the start-up: 47.0 to 48.2 MB on x86-64 (scripts/memory-profile), at its
+	// 48 MB within the runs' spread but not below it with room; allowed 2 MB over until it
+	// is. The parts measured away fail it if they come back: per-thread malloc arenas (12
+	// MB), libcamera mapped (5 MB), the scene rendered again at a loop (10 MB).
+	Profile profile;
+	std::string error;
+	ASSERT_TRUE(find_profile(default_profiles_path(), "phone-mid", profile, &error)) << error;
+	auto d = start({"--source", "synthetic:basic", "--loop", "--fast", "--profile", "phone-mid",
+			"--mode", "DTL"});
+	auto c = connect();
+	ASSERT_TRUE(c->send("?WATCH={\"enable\":true}"));
+	int frame = 0;
+	while (frame < 300) {
+		const auto report = c->next_of("HANDS");
+		ASSERT_TRUE(report) << d->log();
+		frame = (*report)["frame"].get<int>();
+	}
+	const long peak_kb = status_kb(d->pid(), "VmHWM");
+	ASSERT_GT(peak_kb, 0);
+	EXPECT_LE(double(peak_kb) / 1000.0, double(profile.memory_mb) + 2.0)
+		<< "VmHWM " << peak_kb << " kB, VmRSS " << status_kb(d->pid(), "VmRSS") << " kB";
+}
+
 TEST_F(DaemonTest, TheOverlayStreamIsItsOnlyNetworkSocketAndOnLoopback)
 {
 	auto d =
