@@ -143,7 +143,6 @@ add_library(handtrack_libcamera_source MODULE platform/libcamera_source.cpp
 target_include_directories(handtrack_libcamera_source PRIVATE include platform)
 target_link_libraries(handtrack_libcamera_source PRIVATE PkgConfig::LIBCAMERA
 	PkgConfig::TURBOJPEG opencv_imgproc opencv_core)
-target_link_options(handtrack_libcamera_source PRIVATE LINKER:--no-undefined)
 set_target_properties(handtrack_libcamera_source PROPERTIES PREFIX "" OUTPUT_NAME libcamera_source
 	CXX_VISIBILITY_PRESET hidden LIBRARY_OUTPUT_DIRECTORY "${HANDTRACK_PLUGIN_BUILD_DIR}")
 add_dependencies(handtrackd handtrack_libcamera_source)
