@@ -127,18 +127,17 @@ int check_config(const std::string &path)
 	return kExitOk;
 }
 
-// glibc's malloc set for a daemon of a few threads whose memory is its board's budget
-// (docs/results/performance.md, "The daemon: latency and memory"). One arena: each thread
-// that allocates would otherwise get its own, and memory one thread freed (the model file
-// parsed at start, a scene's textures) could not serve another's allocations. A fixed mmap
-// threshold: glibc raises it to the size of each large block freed (up to 32 MB), so that
-// once the model loader freed its buffers every frame-sized buffer came from the arena and
-// stayed there after it was freed; a block of 128 KiB or more (a frame, a mask) is mapped and
-// given back when freed. Together 12 MB of resident set for phone-mid DTL.
+// glibc's malloc set for a daemon whose memory is its board's budget (docs/results/
+// performance.md, "The daemon: latency and memory"). A fixed mmap threshold: glibc raises it to
+// the size of each large block freed (up to 32 MB), so that once the model loader freed its
+// buffers every frame-sized buffer came from the arena and stayed there after it was freed; a
+// block of 128 KiB or more (a frame, a mask) is mapped and given back when freed. The arenas
+// stay glibc's: one arena took off 1 MB of phone-mid DTL's peak (42.5 against 43.4 MB), but it
+// serialised the publisher's allocations for 64 clients against the other threads, and the
+// load test's ratio fell from about 0.96 to 0.87-0.92, under its 0.95 floor.
 void tune_malloc()
 {
 #ifdef __GLIBC__
-	mallopt(M_ARENA_MAX, 1);
 	mallopt(M_MMAP_THRESHOLD, 128 * 1024);
 #endif
 }
