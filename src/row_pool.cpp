@@ -8,8 +8,8 @@ namespace handtrack
 RowPool::RowPool(int threads) : threads_(std::max(1, threads))
 {
 	helpers_.reserve(size_t(threads_ - 1));
-	for (int band = 1; band < threads_; ++band)
-		helpers_.emplace_back([this, band] { helper(band); });
+	for (int i = 1; i < threads_; ++i)
+		helpers_.emplace_back([this] { helper(); });
 }
 
 RowPool::~RowPool()
@@ -34,21 +34,45 @@ void RowPool::run(int rows, Body body, void *context)
 		body(context, 0, 0, rows);
 		return;
 	}
+	long generation;
 	{
 		std::lock_guard<std::mutex> lock(mutex_);
 		rows_ = rows;
 		body_ = body;
 		context_ = context;
-		pending_ = threads_ - 1;
-		++generation_;
+		pending_ = threads_;
+		next_band_ = 0;
+		generation = ++generation_;
 	}
 	start_.notify_all();
-	body(context, 0, 0, band_start(rows, threads_, 1));
+	work(generation, rows, body, context);
 	std::unique_lock<std::mutex> lock(mutex_);
 	done_.wait(lock, [this] { return pending_ == 0; });
 }
 
-void RowPool::helper(int band)
+void RowPool::work(long generation, int rows, Body body, void *context)
+{
+	// Bands go to whichever thread is free first: a helper the scheduler has not woken yet
+	// (on two cores shared with the daemon's clients) does not hold up the run, the caller
+	// takes its band. A claim is checked against the run it was woken for, so a helper late
+	// from one run never takes a band of the next with the last run's body.
+	for (;;) {
+		int band;
+		{
+			std::lock_guard<std::mutex> lock(mutex_);
+			if (generation_ != generation || next_band_ >= threads_)
+				return;
+			band = next_band_++;
+		}
+		body(context, band, band_start(rows, threads_, band),
+		     band_start(rows, threads_, band + 1));
+		std::lock_guard<std::mutex> lock(mutex_);
+		if (--pending_ == 0)
+			done_.notify_one();
+	}
+}
+
+void RowPool::helper()
 {
 	long seen = 0;
 	std::unique_lock<std::mutex> lock(mutex_);
@@ -61,11 +85,8 @@ void RowPool::helper(int band)
 		auto *body = body_;
 		void *context = context_;
 		lock.unlock();
-		body(context, band, band_start(rows, threads_, band),
-		     band_start(rows, threads_, band + 1));
+		work(seen, rows, body, context);
 		lock.lock();
-		if (--pending_ == 0)
-			done_.notify_one();
 	}
 }
 

@@ -22,8 +22,9 @@ public:
 
 	int threads() const { return threads_; }
 	// Calls body(context, band, begin, end) over [0, rows) cut into threads() bands of
-	// nearly equal height, band 0 on the calling thread; returns when every band is done.
-	// One run at a time.
+	// nearly equal height, each band on whichever thread (the caller or a helper) claims it
+	// first, so one thread may run several; returns when every band is done. A body keys
+	// its scratch by band, never by thread. One run at a time.
 	using Body = void (*)(void *context, int band, int begin, int end);
 	void run(int rows, Body body, void *context);
 	template <class F> void run(int rows, F &f)
@@ -35,14 +36,17 @@ public:
 	}
 
 private:
-	void helper(int band);
+	void helper();
+	// Claims and runs bands of run generation until none is left.
+	void work(long generation, int rows, Body body, void *context);
 	static int band_start(int rows, int bands, int band);
 
 	int threads_;
 	std::mutex mutex_;
 	std::condition_variable start_, done_;
 	long generation_ = 0; // bumped per run, under mutex_
-	int pending_ = 0;     // helpers yet to finish this run
+	int pending_ = 0;     // bands of this run not yet done
+	int next_band_ = 0;   // the next band to claim
 	bool stop_ = false;
 	int rows_ = 0;
 	Body body_ = nullptr;
