@@ -8,12 +8,12 @@
 namespace handtrack
 {
 
-FaceDetector::FaceDetector(const FaceConfig &config, bool search_around_face, RowPool *rows)
+FaceDetector::FaceDetector(const FaceConfig &config, bool search_around_face)
     : config_(config),
       search_around_face_(search_around_face &&
 			  (config.search_margin_widths > 0 || config.local_size_ratio < 1.6 ||
 			   config.local_face_px > 0 || config.local_interval > 1)),
-      own_cascade_(search_around_face), rows_(rows)
+      own_cascade_(search_around_face)
 {
 	// Room for a few faces' rectangles, so that the output does not grow in steady state.
 	faces_.reserve(16);

@@ -7,7 +7,6 @@
 
 #include "handtrack/config.hpp"
 #include "handtrack/haar_cascade.hpp"
-#include "handtrack/row_pool.hpp"
 
 #include <opencv2/core.hpp>
 #include <opencv2/objdetect.hpp>
@@ -24,9 +23,7 @@ public:
 	// search_around_face: the fast kernels: use config.search_margin_widths, and run the
 	// cascade with HaarCascade (OpenCV's rectangles without its allocations); false
 	// searches the whole area every time with cv::CascadeClassifier (the reference).
-	// rows: HaarCascade's rows of windows are cut into its bands (fast kernels only).
-	explicit FaceDetector(const FaceConfig &config, bool search_around_face = true,
-			      RowPool *rows = nullptr);
+	explicit FaceDetector(const FaceConfig &config, bool search_around_face = true);
 	// False (with *error) when the cascade file cannot be loaded.
 	bool load(std::string *error);
 
@@ -52,7 +49,6 @@ private:
 	long full_searches_ = 0, local_searches_ = 0;
 	cv::CascadeClassifier cascade_; // the reference kernels
 	HaarCascade fast_cascade_;      // the fast kernels
-	RowPool *rows_;
 	std::optional<cv::Rect> last_;
 	std::vector<cv::Rect> faces_;
 	long frame_ = 0;
