@@ -1,5 +1,5 @@
 // The learning phase's costs: a lookup in a hand's feature database (FLANN
-// KD-trees) with and without the rebuild that follows a change, against
+// KD-trees, and exact search) with and without the rebuild that follows a change, against
 // OpenCV's brute-force matcher on the same rows (the baseline, same process),
 // and one SIFT run on a hand-sized region. Descriptors are SIFT's on a real
 // frame of the eval data when present (random otherwise: the KD-trees do
@@ -82,6 +82,22 @@ void database_lookup(benchmark::State &state, bool changed, double rebuild_fract
 	state.SetItemsProcessed(state.iterations() * kQueries);
 }
 
+// Exact search (trees 0, the default preset's): handtrack's loop over every live entry.
+void exact_lookup(benchmark::State &state)
+{
+	const int size = int(state.range(0));
+	const cv::Mat rows = descriptors(size + kQueries);
+	FeatureDatabase db(size, 0, 1);
+	db.add(rows.rowRange(0, size), nullptr, 0);
+	const cv::Mat queries = rows.rowRange(size, size + kQueries);
+	std::vector<handtrack::FeatureMatch> found;
+	for (auto _ : state) {
+		db.nearest(queries, found);
+		benchmark::DoNotOptimize(found.data());
+	}
+	state.SetItemsProcessed(state.iterations() * kQueries);
+}
+
 void brute_force_lookup(benchmark::State &state)
 {
 	const int size = int(state.range(0));
@@ -115,5 +131,6 @@ void sift_region(benchmark::State &state)
 BENCHMARK_CAPTURE(database_lookup, unchanged, false, 0.25)->Arg(500)->Arg(2000);
 BENCHMARK_CAPTURE(database_lookup, changed_rebuild_every_time, true, 0.0)->Arg(500)->Arg(2000);
 BENCHMARK_CAPTURE(database_lookup, changed_shipped_policy, true, 0.25)->Arg(500)->Arg(2000);
+BENCHMARK(exact_lookup)->Arg(500)->Arg(2000);
 BENCHMARK(brute_force_lookup)->Arg(500)->Arg(2000);
 BENCHMARK(sift_region);

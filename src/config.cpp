@@ -89,6 +89,9 @@ Config Config::defaults()
 	c.learning.learn_every = 3;
 	c.learning.overlap_distance = 150;
 	c.learning.overturn_min_votes = 6;
+	// Exact search: at 500 entries a hand it costs about what the KD-trees' rebuilds did,
+	// finds the true nearest, and allocates nothing (same eval figures: ARCHITECTURE.md).
+	c.learning.flann_trees = 0;
 	return c;
 }
 
@@ -622,7 +625,7 @@ std::vector<Range> ranges_of(const Config &c)
 		{"learning.sift_features", double(learning.sift_features), 0, 1e5},
 		{"learning.sift_contrast", learning.sift_contrast, 0, 1},
 		{"learning.max_region", double(learning.max_region), 0, 8192},
-		{"learning.flann_trees", double(learning.flann_trees), 1, 64},
+		{"learning.flann_trees", double(learning.flann_trees), 0, 64},
 		{"learning.flann_checks", double(learning.flann_checks), 1, 1e6},
 		{"learning.rebuild_fraction", learning.rebuild_fraction, 0, 1},
 		{"learning.max_match_distance", learning.max_match_distance, 0, 1e4},

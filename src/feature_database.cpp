@@ -16,13 +16,52 @@ namespace
 // slot rewritten since the build), so a few are taken and the first valid one kept.
 constexpr int kIndexCandidates = 4;
 
+// Exact search's distance: eight partial sums, lane j over elements j, j + 8, ..., so the
+// compiler keeps them in vector registers and the result does not depend on its vector width
+// (SSE2's two registers or AVX2's one: the same sums, without fused multiply-adds).
+inline float squared_l2(const float *a, const float *b)
+{
+	float lane[8] = {};
+	for (int i = 0; i < FeatureDatabase::kDescriptorSize; i += 8)
+		for (int j = 0; j < 8; ++j) {
+			const float d = a[i + j] - b[i + j];
+			lane[j] += d * d;
+		}
+	return ((lane[0] + lane[4]) + (lane[1] + lane[5])) +
+	       ((lane[2] + lane[6]) + (lane[3] + lane[7]));
+}
+
+// The nearest live row to query (a tie goes to the lowest row), -1 if none; *d2 its
+// squared distance. Built twice on x86-64, and the AVX2 build taken where the CPU has it.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+int nearest_row(const float *query, const float *rows, const char *live, int count, float *d2)
+{
+	int best = -1;
+	float best_d2 = std::numeric_limits<float>::infinity();
+	for (int r = 0; r < count; ++r) {
+		if (!live[r])
+			continue;
+		const float d =
+			squared_l2(query, rows + size_t(r) * FeatureDatabase::kDescriptorSize);
+		if (d < best_d2) {
+			best_d2 = d;
+			best = r;
+		}
+	}
+	*d2 = best_d2;
+	return best;
+}
+
 } // namespace
 
-FeatureDatabase::FeatureDatabase(int capacity, int trees, int checks, double rebuild_fraction)
+FeatureDatabase::FeatureDatabase(int capacity, int trees, int checks, double rebuild_fraction,
+				 Kernels kernels)
     : rows_(std::max(capacity, 1), kDescriptorSize, CV_32F, cv::Scalar(0)),
       used_(size_t(std::max(capacity, 1)), 0), live_(used_.size(), 0), trees_(trees),
-      checks_(checks), rebuild_fraction_(rebuild_fraction), packed_(rows_.size(), CV_32F),
-      packed_slot_(used_.size(), -1), slot_packed_(used_.size(), -1),
+      checks_(checks), rebuild_fraction_(rebuild_fraction), kernels_(kernels),
+      packed_(rows_.size(), CV_32F), packed_slot_(used_.size(), -1), slot_packed_(used_.size(), -1),
       packed_stale_(used_.size(), 0), is_staged_(used_.size(), 0)
 {
 	if (capacity < 1)
@@ -97,7 +136,7 @@ void FeatureDatabase::clear()
 			remove(slot);
 }
 
-void FeatureDatabase::rebuild()
+void FeatureDatabase::pack_live_rows()
 {
 	packed_rows_ = 0;
 	std::fill(slot_packed_.begin(), slot_packed_.end(), -1);
@@ -107,6 +146,11 @@ void FeatureDatabase::rebuild()
 			slot_packed_[i] = packed_rows_;
 			packed_slot_[size_t(packed_rows_++)] = int(i);
 		}
+}
+
+void FeatureDatabase::rebuild()
+{
+	pack_live_rows();
 	std::fill(packed_stale_.begin(), packed_stale_.end(), 0);
 	stale_ = 0;
 	for (int slot : staged_)
@@ -147,6 +191,10 @@ void FeatureDatabase::nearest(const cv::Mat &queries, std::vector<FeatureMatch> 
 			out.push_back({q, -1, 0.0f});
 		return;
 	}
+	if (trees_ == 0) {
+		nearest_exact(queries, out);
+		return;
+	}
 	const double limit = rebuild_fraction_ * std::max(packed_rows_, 1);
 	if (!index_ || packed_rows_ == 0 || double(staged_.size()) > limit || stale_ > limit)
 		rebuild();
@@ -185,6 +233,29 @@ void FeatureDatabase::nearest(const cv::Mat &queries, std::vector<FeatureMatch> 
 					}
 				}
 		out.push_back({q, best, std::sqrt(std::max(0.0f, best_d2))});
+	}
+}
+
+void FeatureDatabase::nearest_exact(const cv::Mat &queries, std::vector<FeatureMatch> &out)
+{
+	if (kernels_ == Kernels::Reference) {
+		pack_live_rows();
+		cv::batchDistance(queries, packed_.rowRange(0, packed_rows_), found_distance_,
+				  CV_32F, found_index_, cv::NORM_L2SQR, 1);
+		for (int q = 0; q < queries.rows; ++q) {
+			const int p = found_index_.at<int>(q, 0);
+			const float d2 = found_distance_.at<float>(q, 0);
+			out.push_back({q, p >= 0 ? packed_slot_[size_t(p)] : -1,
+				       std::sqrt(std::max(0.0f, d2))});
+		}
+		return;
+	}
+	CV_Assert(rows_.isContinuous());
+	for (int q = 0; q < queries.rows; ++q) {
+		float d2 = 0.0f;
+		const int best = nearest_row(queries.ptr<float>(q), rows_.ptr<float>(),
+					     live_.data(), capacity(), &d2);
+		out.push_back({q, best, std::sqrt(d2)});
 	}
 }
 

@@ -9,11 +9,13 @@
 namespace handtrack
 {
 
-HandLearner::HandLearner(const LearningConfig &config)
+HandLearner::HandLearner(const LearningConfig &config, Kernels kernels)
     : config_(config), databases_{FeatureDatabase(config.capacity, config.flann_trees,
-						  config.flann_checks, config.rebuild_fraction),
+						  config.flann_checks, config.rebuild_fraction,
+						  kernels),
 				  FeatureDatabase(config.capacity, config.flann_trees,
-						  config.flann_checks, config.rebuild_fraction)},
+						  config.flann_checks, config.rebuild_fraction,
+						  kernels)},
       sift_(cv::SIFT::create(config.sift_features, 3, config.sift_contrast))
 {
 }

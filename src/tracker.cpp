@@ -603,7 +603,9 @@ std::unique_ptr<Tracker> Tracker::create(const Config &config, std::string *erro
 			return nullptr;
 	}
 	if (config.mode == Mode::DTL)
-		t->impl_->learner = std::make_unique<HandLearner>(config.learning);
+		t->impl_->learner = std::make_unique<HandLearner>(
+			config.learning,
+			config.reference_learning ? Kernels::Reference : config.kernels);
 	return t;
 }
 

@@ -254,3 +254,45 @@ TEST(FeatureDatabase, RebuildFractionZeroRebuildsOnEveryChange)
 		EXPECT_EQ(found[0].entry, 0); // value 1 is nearest to 0
 	}
 }
+
+// Exact search (no trees): the nearest live entry, in both kernels; the fast loop's
+// distance is its eight lanes' float sums (lane j over elements j, j + 8, ...), added
+// pairwise, bit for bit.
+TEST(FeatureDatabase, ExactSearchFindsTheNearestLiveEntryInBothKernels)
+{
+	cv::Mat pool = real_descriptors(400);
+	if (pool.empty())
+		GTEST_SKIP() << "no hand photographs under " << handtrack::test::data_dir()
+			     << "/hands/sign_digits (set HANDTRACK_DATA)";
+	FeatureDatabase fast(300, 0, 1, 0.25, handtrack::Kernels::Fast);
+	FeatureDatabase reference(300, 0, 1, 0.25, handtrack::Kernels::Reference);
+	for (FeatureDatabase *db : {&fast, &reference}) {
+		db->add(pool.rowRange(0, 300), nullptr, 1);
+		for (int e = 0; e < 300; e += 7)
+			db->remove(e); // holes: removed entries must never answer
+	}
+	std::vector<FeatureMatch> a, b;
+	const cv::Mat queries = pool.rowRange(300, 400);
+	fast.nearest(queries, a);
+	reference.nearest(queries, b);
+	ASSERT_EQ(a.size(), 100u);
+	ASSERT_EQ(b.size(), 100u);
+	for (int q = 0; q < 100; ++q) {
+		const auto [slot, d] = brute_nearest(fast, queries.ptr<float>(q));
+		EXPECT_EQ(a[q].entry, slot) << "query " << q;
+		EXPECT_EQ(b[q].entry, slot) << "query " << q;
+		EXPECT_NE(slot % 7, 0);
+		float lane[8] = {};
+		const float *x = queries.ptr<float>(q), *y = fast.descriptor(slot);
+		for (int i = 0; i < FeatureDatabase::kDescriptorSize; ++i)
+			lane[i % 8] += (x[i] - y[i]) * (x[i] - y[i]);
+		const float sum = ((lane[0] + lane[4]) + (lane[1] + lane[5])) +
+				  ((lane[2] + lane[6]) + (lane[3] + lane[7]));
+		EXPECT_EQ(a[q].distance, std::sqrt(sum)) << "query " << q;
+		EXPECT_NEAR(b[q].distance, d, 1e-5f * d) << "query " << q;
+	}
+	// A stored descriptor is its own nearest, at 0.
+	fast.nearest(pool.rowRange(1, 2), a);
+	EXPECT_EQ(a[0].entry, 1);
+	EXPECT_EQ(a[0].distance, 0.0f);
+}

@@ -56,6 +56,9 @@ Pair make_pair(Preset preset, Mode mode)
 	Config c = preset == Preset::Default ? Config::defaults() : Config::thesis();
 	c.mode = mode;
 	c.kernels = Kernels::Fast;
+	// Learning's SIFT and distances round differently (tests/sift_test.cpp,
+	// tests/feature_database_test.cpp); every other stage must give the same bits.
+	c.reference_learning = true;
 	Config r = c;
 	r.kernels = Kernels::Reference;
 	std::string error;

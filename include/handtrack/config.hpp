@@ -201,6 +201,7 @@ struct LearningConfig {
 	bool source_resolution = false;
 	int max_region = 0;
 	// FLANN randomised KD-trees (Muja & Lowe 2009): trees, and leaves checked per query.
+	// 0 trees: exact search, each query against every entry (no index).
 	int flann_trees = 4;
 	int flann_checks = 32;
 	// The index is rebuilt when the entries written since its build, or its
@@ -264,6 +265,10 @@ struct Config {
 	Mode mode = Mode::T;      // set by the tools' --mode, not by --set
 	int processing_width = 0; // resize frames to this width before tracking; 0 = as is
 	Kernels kernels = Kernels::Fast;
+	// The fast kernels with the reference learning stage (cv::SIFT, OpenCV's distances),
+	// whose results differ in the last bits: so the tests can compare every other stage of
+	// DTL bit for bit. Not a user parameter.
+	bool reference_learning = false;
 	FaceConfig face;
 	SkinConfig skin;
 	BackgroundConfig background;

@@ -1,5 +1,6 @@
 // Stage 9b: one hand's feature database for the learning phase (ALGORITHM.md
-// section 3): a fixed number of SIFT descriptors and a FLANN index over them.
+// section 3): a fixed number of SIFT descriptors, searched exactly (trees 0) or through
+// a FLANN index (the thesis' matcher).
 // Input: descriptors to add, descriptors to look up. Output: each query's
 // nearest stored descriptor and its L2 distance.
 // State: capacity x 128 floats, allocated once; a FLANN index over the rows
@@ -9,7 +10,12 @@
 // rebuilt only once the staged entries, or the indexed entries changed since,
 // pass rebuild_fraction of it, so a rebuild (about 3.5 ms for 500 rows and 4
 // trees) is paid once per that many new features, not per frame.
+// Exact search (trees 0) compares each query with every live entry: no index, nothing
+// allocated per lookup, about 40 queries x 500 entries in 0.3 ms (bench/learning_bench.cpp);
+// it finds the true nearest, which the KD-trees miss for some queries.
 #pragma once
+
+#include "handtrack/config.hpp"
 
 #include <opencv2/core.hpp>
 
@@ -36,7 +42,11 @@ class FeatureDatabase
 public:
 	static constexpr int kDescriptorSize = 128; // SIFT
 
-	FeatureDatabase(int capacity, int trees, int checks, double rebuild_fraction = 0.25);
+	// trees 0: exact search; kernels Fast: handtrack's loop, which allocates nothing;
+	// Reference: cv::batchDistance over the live rows. (The two round a distance's last
+	// bits differently: their sums run in another order.)
+	FeatureDatabase(int capacity, int trees, int checks, double rebuild_fraction = 0.25,
+			Kernels kernels = Kernels::Fast);
 	~FeatureDatabase();
 	FeatureDatabase(FeatureDatabase &&) noexcept;
 	FeatureDatabase &operator=(FeatureDatabase &&) noexcept;
@@ -70,6 +80,8 @@ public:
 
 private:
 	void rebuild();
+	void pack_live_rows();
+	void nearest_exact(const cv::Mat &queries, std::vector<FeatureMatch> &out);
 	int free_slot() const;
 	// A slot's contents changed: it is staged, and its indexed copy (if any) stale.
 	void changed(int slot);
@@ -81,6 +93,7 @@ private:
 	int size_ = 0;
 	int trees_, checks_;
 	double rebuild_fraction_;
+	Kernels kernels_;
 	// The index: the rows live at its build, packed, and each packed row's slot.
 	cv::Mat packed_;
 	std::vector<int> packed_slot_;

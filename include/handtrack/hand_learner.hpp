@@ -27,7 +27,9 @@ namespace handtrack
 class HandLearner
 {
 public:
-	explicit HandLearner(const LearningConfig &config);
+	// kernels: Fast searches exact databases with handtrack's loop; Reference with
+	// cv::batchDistance.
+	explicit HandLearner(const LearningConfig &config, Kernels kernels = Kernels::Reference);
 
 	// The frame the following calls read. grey: at processing size. source:
 	// the frame as captured (BGR) and processing pixels per source pixel, for
