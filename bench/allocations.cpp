@@ -5,6 +5,9 @@
 // allocate inside OpenCV.
 //   handtrack_allocations [--frames N] [--warmup N] [--size WxH] [--scene NAME] [--threads N]
 //                         [--modes T,DT,DTL] [--kernels fast,reference] [--require-zero STAGE,...]
+//                         [--profile NAME]
+// --profile: the shipped profile's parameters (its --set list), size and threads, unless
+// --size or --threads says otherwise.
 // --require-zero: exit 1 unless each named stage of the fast kernels made no allocation in
 // any mode run.
 #include "heap_counter.hpp"
@@ -58,6 +61,8 @@ int main(int argc, char **argv)
 	std::string size_text = "640x480", scene_name = "crossing";
 	int threads = -1;
 	std::string modes_text = "T,DT,DTL", kernels_text = "fast,reference", require_text;
+	std::string profile_name;
+	bool size_given = false;
 	for (int i = 1; i + 1 < argc; i += 2) {
 		const std::string k = argv[i], v = argv[i + 1];
 		if (k == "--frames")
@@ -65,7 +70,9 @@ int main(int argc, char **argv)
 		else if (k == "--warmup")
 			warmup = std::atol(v.c_str());
 		else if (k == "--size")
-			size_text = v;
+			size_text = v, size_given = true;
+		else if (k == "--profile")
+			profile_name = v;
 		else if (k == "--scene")
 			scene_name = v;
 		else if (k == "--threads")
@@ -81,6 +88,20 @@ int main(int argc, char **argv)
 				     k.c_str());
 			return 2;
 		}
+	}
+	Profile profile;
+	if (!profile_name.empty()) {
+		std::string error;
+		if (!find_profile(default_profiles_path(), profile_name, profile, &error)) {
+			std::fprintf(stderr, "handtrack_allocations: --profile: %s\n",
+				     error.c_str());
+			return 2;
+		}
+		if (!size_given)
+			size_text = std::to_string(profile.size.width) + "x" +
+				    std::to_string(profile.size.height);
+		if (threads < 0)
+			threads = profile.threads;
 	}
 	cv::Size size;
 	if (!parse_size(size_text, size) || frames <= 0 || warmup < 0) {
@@ -126,9 +147,10 @@ int main(int argc, char **argv)
 	bool failed = false;
 	const SyntheticScene scene(scene_name, size);
 	std::printf("allocations per frame after %ld frames of warm-up, over %ld frames of the "
-		    "%s scene at %dx%d, %d OpenCV threads\n",
+		    "%s scene at %dx%d, %d OpenCV threads%s%s\n",
 		    warmup, frames, scene_name.c_str(), size.width, size.height,
-		    cv::getNumThreads());
+		    cv::getNumThreads(), profile_name.empty() ? "" : ", profile ",
+		    profile_name.c_str());
 	set_allocation_probe(allocations);
 	std::printf("%-5s %-10s %12s %12s", "mode", "kernels", "allocations", "bytes");
 	for (int s = 0; s < int(Stage::Count); ++s)
@@ -138,10 +160,15 @@ int main(int argc, char **argv)
 	SceneTruth truth;
 	for (Mode mode : modes) {
 		for (Kernels kernels : kernel_list) {
-			Config c = Config::defaults();
+			Config c;
+			std::string error;
+			if (!Config::from_preset_and_overrides("default", profile.sets, c,
+							       &error)) {
+				std::fprintf(stderr, "handtrack_allocations: %s\n", error.c_str());
+				return 2;
+			}
 			c.mode = mode;
 			c.kernels = kernels;
-			std::string error;
 			std::unique_ptr<Tracker> t = Tracker::create(c, &error);
 			if (!t) {
 				std::fprintf(stderr, "handtrack_allocations: %s\n", error.c_str());

@@ -342,6 +342,19 @@ void back_project(const cv::Mat &bins, const std::uint8_t *lut, cv::Mat &prob, I
 	}
 }
 
+void grey_of_bgr(const cv::Mat &bgr, cv::Mat &grey)
+{
+	if (bgr.type() != CV_8UC3 || grey.type() != CV_8UC1 || grey.size() != bgr.size())
+		throw std::invalid_argument(
+			"grey_of_bgr: a CV_8UC3 image and a CV_8UC1 one of its size");
+	for (int y = 0; y < bgr.rows; ++y) {
+		const std::uint8_t *in = bgr.ptr<std::uint8_t>(y);
+		std::uint8_t *out = grey.ptr<std::uint8_t>(y);
+		for (int x = 0; x < bgr.cols; ++x, in += 3)
+			out[x] = grey_of(in[0], in[1], in[2]);
+	}
+}
+
 void colour_bins_reference(const cv::Mat &bgr, const SkinBinning &binning, cv::Mat &grey,
 			   cv::Mat &bins, std::span<std::int32_t> counts)
 {

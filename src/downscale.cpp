@@ -2,6 +2,9 @@
 
 #include <opencv2/core/hal/intrin.hpp>
 
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
 #include <cstdint>
 
 namespace handtrack
@@ -130,6 +133,113 @@ int whole_factor(cv::Size from, int to_width)
 		return 0;
 	const int k = from.width / to_width;
 	return from.height % k == 0 ? k : 0;
+}
+
+AreaResize::AreaResize(cv::Size max_src)
+{
+	reserve(max_src);
+}
+
+void AreaResize::reserve(cv::Size max_src)
+{
+	max_src_ = cv::Size(std::max(max_src.width, 1), std::max(max_src.height, 1));
+	// At most two entries per source index plus one per destination index, each axis.
+	x_.resize(size_t(3 * max_src_.width + 2));
+	y_.resize(size_t(3 * max_src_.height + 2));
+	row_.resize(size_t(max_src_.width));
+	sum_.resize(size_t(max_src_.width));
+	out_.create(max_src_, CV_8UC1);
+}
+
+int AreaResize::weights(int src_size, int dst_size, double scale, Weight *out)
+{
+	int k = 0;
+	for (int d = 0; d < dst_size; ++d) {
+		const double start = d * scale, end = start + scale;
+		const double cell = std::min(scale, src_size - start);
+		int first = int(std::ceil(start)), last = int(std::floor(end));
+		last = std::min(last, src_size - 1);
+		first = std::min(first, last);
+		// The 1e-3 is OpenCV's: slivers thinner than that are left out.
+		if (first - start > 1e-3)
+			out[k++] = {d, first - 1, float((first - start) / cell)};
+		for (int s = first; s < last; ++s)
+			out[k++] = {d, s, float(1.0 / cell)};
+		if (end - last > 1e-3)
+			out[k++] = {d, last,
+				    float(std::min(std::min(end - last, 1.0), cell) / cell)};
+	}
+	return k;
+}
+
+bool AreaResize::resize(const cv::Mat &src, cv::Size dsize, double fx, double fy, cv::Mat &dst)
+{
+	if (src.type() != CV_8UC1 || src.empty())
+		return false;
+	if (src.cols > max_src_.width || src.rows > max_src_.height)
+		reserve(cv::Size(std::max(src.cols, max_src_.width),
+				 std::max(src.rows, max_src_.height)));
+	// cv::resize's scales: from fx, fy with the size rounded, or from the sizes.
+	double inv_x = fx, inv_y = fy;
+	if (dsize.empty()) {
+		if (fx <= 0 || fy <= 0)
+			return false;
+		dsize = cv::Size(cv::saturate_cast<int>(src.cols * fx),
+				 cv::saturate_cast<int>(src.rows * fy));
+	} else {
+		inv_x = double(dsize.width) / src.cols;
+		inv_y = double(dsize.height) / src.rows;
+	}
+	if (dsize.width < 1 || dsize.height < 1 || dsize.width > src.cols ||
+	    dsize.height > src.rows)
+		return false;
+	dst = out_(cv::Rect(cv::Point(), dsize));
+	if (dsize == src.size()) {
+		src.copyTo(dst);
+		return true;
+	}
+	const double scale_x = 1.0 / inv_x, scale_y = 1.0 / inv_y;
+	if (scale_x < 1.0 || scale_y < 1.0)
+		return false;
+	const int whole_x = cv::saturate_cast<int>(scale_x),
+		  whole_y = cv::saturate_cast<int>(scale_y);
+	if (std::abs(scale_x - whole_x) < DBL_EPSILON &&
+	    std::abs(scale_y - whole_y) < DBL_EPSILON) {
+		if (whole_x != whole_y || !area_downscale(src, whole_x, dst)) {
+			dst = cv::Mat();
+			return false;
+		}
+		return true;
+	}
+	const int nx = weights(src.cols, dsize.width, scale_x, x_.data());
+	const int ny = weights(src.rows, dsize.height, scale_y, y_.data());
+	const int cols = dsize.width;
+	float *row = row_.data(), *sum = sum_.data();
+	std::fill(sum, sum + cols, 0.0f);
+	int current = y_[0].to;
+	for (int j = 0; j < ny; ++j) {
+		const Weight &w = y_[size_t(j)];
+		const uchar *in = src.ptr<uchar>(w.from);
+		std::fill(row, row + cols, 0.0f);
+		for (int k = 0; k < nx; ++k)
+			row[x_[size_t(k)].to] += in[x_[size_t(k)].from] * x_[size_t(k)].alpha;
+		const float beta = w.alpha;
+		if (w.to != current) {
+			uchar *out = dst.ptr<uchar>(current);
+			for (int x = 0; x < cols; ++x) {
+				out[x] = cv::saturate_cast<uchar>(sum[x]);
+				sum[x] = beta * row[x];
+			}
+			current = w.to;
+		} else {
+			for (int x = 0; x < cols; ++x)
+				sum[x] += beta * row[x];
+		}
+	}
+	uchar *out = dst.ptr<uchar>(current);
+	for (int x = 0; x < cols; ++x)
+		out[x] = cv::saturate_cast<uchar>(sum[x]);
+	return true;
 }
 
 } // namespace handtrack

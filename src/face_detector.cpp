@@ -40,13 +40,21 @@ void FaceDetector::reset()
 	since_seen_ = 0;
 }
 
+void FaceDetector::shrink(const cv::Mat &src, double k, AreaResize &resize, cv::Mat &dst)
+{
+	// The same pixels; cv::resize builds its tables on the heap on every call.
+	if (own_cascade_ && resize.resize(src, cv::Size(), k, k, dst))
+		return;
+	cv::resize(src, dst, cv::Size(), k, k, cv::INTER_AREA);
+}
+
 std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 {
 	double scale = 1.0;
 	const cv::Mat *img = &grey;
 	if (config_.detect_width > 0 && grey.cols > config_.detect_width) {
 		scale = double(config_.detect_width) / grey.cols;
-		cv::resize(grey, small_, cv::Size(), scale, scale, cv::INTER_AREA);
+		shrink(grey, scale, small_resize_, small_);
 		img = &small_;
 	}
 	frame_height_ = grey.rows;
@@ -93,7 +101,7 @@ std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 	if (room && local && config_.local_face_px > 0 &&
 	    last_->width * scale > config_.local_face_px) {
 		k = config_.local_face_px / (last_->width * scale);
-		cv::resize((*img)(roi), local_, cv::Size(), k, k, cv::INTER_AREA);
+		shrink((*img)(roi), k, local_resize_, local_);
 		search = &local_;
 		const int lo = std::max(24, int(std::floor(min_size.width * k)));
 		min_size = cv::Size(lo, lo);

@@ -1,5 +1,7 @@
 #include "handtrack/hand_learner.hpp"
 
+#include "handtrack/colour_bins.hpp"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -10,12 +12,11 @@ namespace handtrack
 {
 
 HandLearner::HandLearner(const LearningConfig &config, Kernels kernels)
-    : config_(config), databases_{FeatureDatabase(config.capacity, config.flann_trees,
-						  config.flann_checks, config.rebuild_fraction,
-						  kernels),
-				  FeatureDatabase(config.capacity, config.flann_trees,
-						  config.flann_checks, config.rebuild_fraction,
-						  kernels)},
+    : config_(config), kernels_(kernels),
+      databases_{FeatureDatabase(config.capacity, config.flann_trees, config.flann_checks,
+				 config.rebuild_fraction, kernels),
+		 FeatureDatabase(config.capacity, config.flann_trees, config.flann_checks,
+				 config.rebuild_fraction, kernels)},
       sift_(cv::SIFT::create(config.sift_features, 3, config.sift_contrast))
 {
 }
@@ -45,6 +46,21 @@ cv::Rect HandLearner::region(const cv::Rect &box, double enlarge, const cv::Size
 	return grown & cv::Rect(cv::Point(), frame);
 }
 
+void HandLearner::grey_crop(const cv::Mat &bgr)
+{
+	if (kernels_ != Kernels::Fast) {
+		cv::cvtColor(bgr, crop_grey_, cv::COLOR_BGR2GRAY);
+		return;
+	}
+	// A view of a buffer that only grows, so a region no larger than any before allocates
+	// nothing.
+	if (crop_buffer_.cols < bgr.cols || crop_buffer_.rows < bgr.rows)
+		crop_buffer_.create(std::max(crop_buffer_.rows, bgr.rows),
+				    std::max(crop_buffer_.cols, bgr.cols), CV_8UC1);
+	crop_grey_ = crop_buffer_(cv::Rect(0, 0, bgr.cols, bgr.rows));
+	grey_of_bgr(bgr, crop_grey_);
+}
+
 const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const Cluster &c)
 {
 	for (size_t i = 0; i < regions_used_; ++i)
@@ -70,8 +86,10 @@ const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const 
 		if (src.empty())
 			crop_grey_.release();
 		else
-			cv::cvtColor((*source_)(src), crop_grey_, cv::COLOR_BGR2GRAY);
+			grey_crop((*source_)(src));
 		to_processing = source_scale_;
+	} else if (kernels_ == Kernels::Fast) {
+		crop_grey_ = grey_(r); // SIFT reads a view as well as a copy
 	} else {
 		grey_(r).copyTo(crop_grey_);
 	}
@@ -80,10 +98,12 @@ const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const 
 	const int longer = std::max(src.width, src.height);
 	if (config_.max_region > 0 && longer > config_.max_region) {
 		shrink = double(longer) / config_.max_region;
-		cv::resize(crop_grey_, crop_scaled_,
-			   cv::Size(std::max(1, cvRound(src.width / shrink)),
-				    std::max(1, cvRound(src.height / shrink))),
-			   0, 0, cv::INTER_AREA);
+		const cv::Size size(std::max(1, cvRound(src.width / shrink)),
+				    std::max(1, cvRound(src.height / shrink)));
+		// The same pixels; cv::resize builds its tables on the heap on every call.
+		if (kernels_ != Kernels::Fast ||
+		    !area_resize_.resize(crop_grey_, size, 0, 0, crop_scaled_))
+			cv::resize(crop_grey_, crop_scaled_, size, 0, 0, cv::INTER_AREA);
 		image = &crop_scaled_;
 	}
 	keypoints_.clear();

@@ -210,6 +210,21 @@ TEST(ColourReference, GreyIsCvtColorsOnEveryColour)
 	EXPECT_EQ(difference(got.grey, want), "");
 }
 
+TEST(ColourReference, GreyOfBgrIsCvtColorsIntoAViewItKeeps)
+{
+	cv::Mat want;
+	cv::cvtColor(every_colour(), want, cv::COLOR_BGR2GRAY);
+	cv::Mat buffer(every_colour().rows + 3, every_colour().cols + 5, CV_8UC1, cv::Scalar(7));
+	cv::Mat view = buffer(cv::Rect(2, 1, every_colour().cols, every_colour().rows));
+	const uchar *data = view.data;
+	handtrack::grey_of_bgr(every_colour(), view);
+	EXPECT_EQ(view.data, data); // written where it was, not reallocated
+	EXPECT_EQ(cv::norm(view, want, cv::NORM_INF), 0);
+	EXPECT_EQ(buffer.at<uchar>(0, 0), 7);
+	cv::Mat wrong(3, 3, CV_8UC1);
+	EXPECT_THROW(handtrack::grey_of_bgr(every_colour(), wrong), std::invalid_argument);
+}
+
 TEST(ColourReference, GreyUsesOpenCvsQ15Weights)
 {
 	// B = 250 alone: (3735 * 250 + 2^14) >> 15 = 950134 >> 15 = 28, where the

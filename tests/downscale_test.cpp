@@ -111,3 +111,86 @@ TEST(Downscale, EqualsOpenCvsAreaResizeOnRealFrames)
 	if (frames == 0)
 		GTEST_SKIP() << "no eval clips under " << test::data_dir() << "/eval/clips";
 }
+
+TEST(AreaResize, ThirdsByHand)
+{
+	// 3 pixels onto 2 (scale 1.5): the first output covers pixel 0 and half of pixel 1,
+	// weights 1/1.5 and 0.5/1.5; the second half of pixel 1 and pixel 2. So
+	// 10*2/3 + 20/3 = 13.33 -> 13 and 20/3 + 31*2/3 = 27.33 -> 27. Vertically 2 rows onto 1:
+	// a whole factor of rows and a fractional one of columns, the weights' path.
+	const cv::Mat src = (cv::Mat_<uchar>(1, 3) << 10, 20, 31);
+	AreaResize resize(cv::Size(3, 1));
+	cv::Mat dst;
+	ASSERT_TRUE(resize.resize(src, cv::Size(2, 1), 0, 0, dst));
+	ASSERT_EQ(dst.size(), cv::Size(2, 1));
+	EXPECT_EQ(dst.at<uchar>(0, 0), 13);
+	EXPECT_EQ(dst.at<uchar>(0, 1), 27);
+	// 5 onto 2 (2.5): (0 + 10 + 0.5 * 100) / 2.5 = 24; (0.5 * 100 + 200 + 40) / 2.5 = 116.
+	const cv::Mat five = (cv::Mat_<uchar>(1, 5) << 0, 10, 100, 200, 40);
+	AreaResize wide(cv::Size(5, 1));
+	ASSERT_TRUE(wide.resize(five, cv::Size(2, 1), 0, 0, dst));
+	EXPECT_EQ(dst.at<uchar>(0, 0), 24);
+	EXPECT_EQ(dst.at<uchar>(0, 1), 116);
+}
+
+TEST(AreaResize, GrowsForALargerSourceAndRefusesWhatItCannotDo)
+{
+	AreaResize resize(cv::Size(10, 10));
+	cv::Mat dst;
+	// Larger than reserved: it grows, and the output is still the mean (here all 1).
+	ASSERT_TRUE(
+		resize.resize(cv::Mat(21, 10, CV_8U, cv::Scalar(1)), cv::Size(5, 5), 0, 0, dst));
+	EXPECT_EQ(cv::countNonZero(dst == 1), 25);
+	EXPECT_FALSE(resize.resize(cv::Mat(10, 10, CV_8UC3), cv::Size(5, 5), 0, 0, dst));
+	EXPECT_FALSE(resize.resize(cv::Mat(10, 10, CV_8U, cv::Scalar(1)), cv::Size(11, 5), 0, 0,
+				   dst)); // enlarging
+	// A whole scale whose sides are not its multiples: OpenCV's block path, not ours.
+	EXPECT_FALSE(
+		resize.resize(cv::Mat(11, 11, CV_8U, cv::Scalar(1)), cv::Size(), 0.5, 0.5, dst));
+	EXPECT_TRUE(dst.empty());
+}
+
+// OpenCV's pixels, on real frames, for the scales the face stage and the learning stage use:
+// sizes given (regions shrunk to a longest side) and factors given (rounded sizes).
+TEST(AreaResize, EqualsOpenCvsAreaResizeOnRealFrames)
+{
+	int frames = 0, compared = 0;
+	AreaResize resize(cv::Size(640, 480));
+	cv::RNG rng(17);
+	test::for_eval_frames({0, 40}, [&](const std::string &clip, int index, const cv::Mat &bgr) {
+		cv::Mat grey;
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		for (int trial = 0; trial < 60; ++trial) {
+			const int w = rng.uniform(8, std::min(grey.cols, 640) + 1);
+			const int h = rng.uniform(8, std::min(grey.rows, 480) + 1);
+			const cv::Rect r(rng.uniform(0, grey.cols - w + 1),
+					 rng.uniform(0, grey.rows - h + 1), w, h);
+			const cv::Mat view = grey(r);
+			cv::Mat ours, theirs;
+			bool done;
+			if (trial % 2) {
+				const double k = rng.uniform(0.05, 1.0);
+				done = resize.resize(view, cv::Size(), k, k, ours);
+				cv::resize(view, theirs, cv::Size(), k, k, cv::INTER_AREA);
+			} else {
+				const int longest = rng.uniform(4, std::max(w, h) + 1);
+				const double shrink = double(std::max(w, h)) / longest;
+				const cv::Size size(std::max(1, cvRound(w / shrink)),
+						    std::max(1, cvRound(h / shrink)));
+				done = resize.resize(view, size, 0, 0, ours);
+				cv::resize(view, theirs, size, 0, 0, cv::INTER_AREA);
+			}
+			if (!done)
+				continue; // whole scales off the multiples, or sizes rounded to 0
+			ASSERT_EQ(ours.size(), theirs.size());
+			ASSERT_EQ(cv::norm(ours, theirs, cv::NORM_INF), 0)
+				<< clip << " frame " << index << " " << r << " onto "
+				<< ours.size();
+			++compared;
+		}
+		++frames;
+	});
+	if (frames == 0)
+		GTEST_SKIP() << "no eval clips under " << test::data_dir() << "/eval/clips";
+	EXPECT_GT(compared, frames * 55);
+}

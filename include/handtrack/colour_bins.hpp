@@ -99,6 +99,11 @@ void back_project(const cv::Mat &bins, std::span<const std::uint8_t> lut, cv::Ma
 void back_project(const cv::Mat &bins, const std::uint8_t *lut, cv::Mat &prob,
 		  Isa isa = best_isa());
 
+// cv::cvtColor(bgr, grey, COLOR_BGR2GRAY), bit for bit, into grey as it is (a CV_8UC1 Mat or
+// view of bgr's size, which it never reallocates), in a scalar loop: for small regions
+// (the learning stage's), where OpenCV's call would allocate.
+void grey_of_bgr(const cv::Mat &bgr, cv::Mat &grey);
+
 // The plain scalar references, the test oracle for every ISA: the same
 // outputs, pixel by pixel with OpenCV's formulas (colour_bins.cpp). They throw
 // std::invalid_argument where convert() would fail or throw.

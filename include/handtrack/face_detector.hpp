@@ -6,6 +6,7 @@
 #pragma once
 
 #include "handtrack/config.hpp"
+#include "handtrack/downscale.hpp"
 #include "handtrack/haar_cascade.hpp"
 
 #include <opencv2/core.hpp>
@@ -54,7 +55,11 @@ private:
 	long frame_ = 0;
 	long since_seen_ = 0;
 	int frame_height_ = 0;
+	// src shrunk by k with INTER_AREA: AreaResize with the fast kernels, else cv::resize.
+	void shrink(const cv::Mat &src, double k, AreaResize &resize, cv::Mat &dst);
+
 	cv::Mat small_, local_;
+	AreaResize small_resize_, local_resize_;
 };
 
 } // namespace handtrack

@@ -11,6 +11,7 @@
 
 #include "handtrack/clusters.hpp"
 #include "handtrack/config.hpp"
+#include "handtrack/downscale.hpp"
 #include "handtrack/feature_database.hpp"
 #include "handtrack/types.hpp"
 
@@ -74,7 +75,11 @@ private:
 	// The features of cluster c's region, extracted once per labelling.
 	const Features &features(const cv::Mat &labels, const Cluster &c);
 
+	// crop_grey_ := bgr in grey (with the fast kernels, a view of crop_buffer_).
+	void grey_crop(const cv::Mat &bgr);
+
 	LearningConfig config_;
+	Kernels kernels_;
 	std::array<FeatureDatabase, 2> databases_;
 	cv::Ptr<cv::SIFT> sift_;
 	std::vector<Features> regions_;
@@ -84,7 +89,8 @@ private:
 	double source_scale_ = 1.0;
 	std::int64_t frame_ = 0;
 	std::int64_t sift_runs_ = 0;
-	cv::Mat crop_, crop_grey_, crop_scaled_;
+	cv::Mat crop_, crop_grey_, crop_scaled_, crop_buffer_;
+	AreaResize area_resize_;
 	std::vector<cv::KeyPoint> keypoints_;
 	std::vector<FeatureMatch> matches_;
 	std::vector<char> keep_;
