@@ -83,6 +83,10 @@ target_compile_definitions(handtrack PUBLIC HANDTRACK_VERSION="${PROJECT_VERSION
 # from sqrt (its argument is positive), which would keep its row loops from vectorising.
 set_source_files_properties(src/haar_cascade.cpp PROPERTIES COMPILE_OPTIONS
 	"-ffp-contract=off;-fno-math-errno")
+# SIFT: no errno from sqrt, so that its gradient loops vectorise; one rounding per operation
+# on every target, so that its keypoints do not depend on the instruction set.
+set_source_files_properties(src/sift.cpp PROPERTIES COMPILE_OPTIONS
+	"-ffp-contract=off;-fno-math-errno")
 
 # LBP kernels: one generic source (src/simd/lbp_kernel.hpp) compiled once per
 # instruction set; src/lbp.cpp picks one at run time.
@@ -274,7 +278,7 @@ if(benchmark_FOUND)
 	target_include_directories(handtrack_bench PRIVATE tests)
 	target_compile_definitions(handtrack_bench PRIVATE HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 	target_sources(handtrack_bench PRIVATE bench/colour_bench.cpp bench/morphology_bench.cpp
-		bench/template_match_bench.cpp bench/cascade_bench.cpp)
+		bench/template_match_bench.cpp bench/cascade_bench.cpp bench/sift_bench.cpp)
 endif()
 
 # Installation: the daemon and the tool, and what they load at run time beside them

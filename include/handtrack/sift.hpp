@@ -1,0 +1,119 @@
+// SIFT keypoints and descriptors (Lowe 2004) with cv::SIFT's parameterisation and conventions
+// (OpenCV 4.6), for the learning stage, without heap traffic: cv::SIFT builds its pyramids,
+// keypoint lists and sample buffers anew on every call (about 200 allocations a region); here
+// every buffer is sized once, at construction, for the largest image it will be given, and a
+// call allocates nothing (but the first on a keypoint vector shorter than capacity()).
+//
+// The same scale space as cv::SIFT: the image doubled (octave -1) by bilinear interpolation
+// from an assumed blur of 0.5, sigma 1.6, octave_layers + 3 Gaussian images and
+// octave_layers + 2 differences per octave, OpenCV's octave count, each octave started from
+// the image of twice the base sigma subsampled by 2. Extrema over 3x3x3 differences above
+// floor(0.5 * contrast / layers * 255), 5 px from the border, refined to sub-pixel (Lowe
+// 2004 section 4, up to 5 steps), rejected for low contrast (|D(x)| * layers < contrast) and
+// on edges (tr^2 / det >= (r + 1)^2 / r, section 4.1); one keypoint per orientation peak of
+// 80 % of the maximum (section 5); 4x4x8 descriptors (section 6) scaled to 0..255 and
+// rounded, as cv::SIFT stores them in CV_32F. Keypoints are reported as cv::SIFT reports
+// them (pt and size in the input's pixels, octave packed with the layer and its offset) and
+// in its order (x, then y, then larger size first).
+//
+// Not bit-exact with cv::SIFT (its float filters round differently per instruction set):
+// tests/sift_test.cpp matches the two on real hand regions. Differences: the Gaussian
+// weights are products of per-axis exponentials, angles come from a polynomial arctangent
+// (error below 0.001 degrees); when more than max_features keypoints are kept, the
+// strongest are returned in the sorted order (cv::SIFT leaves them in nth_element's).
+//
+// Input: a grey CV_8UC1 image (a view into a larger Mat works) no larger than max_image.
+// Output: keypoints, and descriptors as rows of a buffer the object owns (the next call
+// overwrites them). State: the pyramid of one octave at a time, the keypoint and descriptor
+// buffers. Cost: about that of cv::SIFT at one thread (bench/sift_bench.cpp), most of it
+// the Gaussian blurs of the doubled octave. One object is not safe to use from two threads.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <vector>
+
+namespace handtrack
+{
+
+struct SiftParams {
+	int max_features = 0; // keep the strongest this many (0 = all, up to the capacity)
+	int octave_layers = 3;
+	double contrast_threshold = 0.04;
+	double edge_threshold = 10;
+	double sigma = 1.6;
+	// The keypoint capacity (0 = default_capacity(max_image)). A call that finds more
+	// keeps the strongest by response, as cv::KeyPointsFilter::retainBest, and counts the
+	// rest in dropped().
+	int max_keypoints = 0;
+};
+
+class Sift
+{
+public:
+	Sift(const SiftParams &params, cv::Size max_image);
+
+	// The keypoints and descriptors of grey, as cv::SIFT::detectAndCompute. descriptors
+	// becomes a header on the first keypoints.size() rows (128 CV_32F each) of the
+	// object's buffer. Returns the keypoint count, or -1 (keypoints cleared, descriptors
+	// empty, nothing allocated) when grey is not CV_8UC1 or is larger than max_image.
+	int detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &keypoints,
+			       cv::Mat &descriptors);
+
+	int capacity() const { return capacity_; }
+	cv::Size max_image() const { return max_image_; }
+	// Keypoints the last call found beyond the capacity (it kept the strongest).
+	long dropped() const { return dropped_; }
+
+	// The default capacity: one keypoint per 16 pixels of the image plus 256. Real hand
+	// regions give far fewer (tests/sift_test.cpp: at most about one per 100 pixels);
+	// the bound is the number of 3x3 extrema the doubled first octave could hold at worst
+	// on a texture of period 4 px, per layer, halved by the contrast and edge tests.
+	static int default_capacity(cv::Size max_image);
+
+private:
+	struct Kernel {
+		int radius = 0;
+		std::vector<float> taps; // taps[0] the centre, taps[j] at +-j
+	};
+	struct Peak {
+		int octave, layer, r, c;
+		float xc, xr, xi, contrast;
+	};
+
+	void blur(const float *src, float *dst, int w, int h, const Kernel &k);
+	bool refine(int w, int h, Peak &p) const;
+	float orientation_histogram(const float *img, int w, int h, int x, int y, int radius,
+				    float weight_sigma);
+	void descriptor(const float *img, int w, int h, cv::Point2f pt, float angle, float scale,
+			float *out);
+	void emit(const Peak &p, int w, int h);
+	void finish(std::vector<cv::KeyPoint> &keypoints);
+
+	SiftParams params_;
+	cv::Size max_image_;
+	int capacity_ = 0;
+	int layers_ = 3;
+	Kernel base_kernel_;
+	std::vector<Kernel> kernels_; // kernels_[i] blurs Gaussian image i - 1 into i
+
+	// One octave's Gaussian and difference images, each sized for the doubled input.
+	std::vector<std::vector<float>> gauss_, dog_;
+	std::vector<float> tmp_, row_;
+	std::vector<std::uint8_t> emitted_; // refined (layer, r, c) already emitted, per octave
+
+	// Gradient samples of one keypoint's orientation histogram or descriptor.
+	std::vector<float> sx_, sy_, sw_, srow_, scol_, sori_, smag_, axis_w_;
+	std::vector<float> hist_, ohist_, orient_hist_;
+
+	std::vector<cv::KeyPoint> *out_ = nullptr;
+	cv::Mat descriptors_; // capacity x 128 CV_32F
+	std::vector<int> order_;
+	std::vector<std::uint8_t> visited_;
+	std::vector<float> row_tmp_;
+	int weakest_ = -1;
+	long dropped_ = 0;
+};
+
+} // namespace handtrack

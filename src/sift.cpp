@@ -1,0 +1,694 @@
+#include "handtrack/sift.hpp"
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <cstring>
+
+namespace handtrack
+{
+
+namespace
+{
+
+constexpr int kBorder = 5;        // no extremum closer to an octave's edge (Lowe's code, OpenCV)
+constexpr int kMaxSteps = 5;      // sub-pixel refinement steps
+constexpr int kOriBins = 36;      // orientation histogram
+constexpr float kOriSigma = 1.5f; // its Gaussian window, in keypoint scales
+constexpr float kOriRadius = 3 * kOriSigma;
+constexpr float kOriPeak = 0.8f;
+constexpr int kCells = 4;    // descriptor cells per side
+constexpr int kDescBins = 8; // orientation bins per cell
+constexpr int kDescLength = kCells * kCells * kDescBins;
+constexpr float kCellScale = 3.f; // cell width in keypoint scales
+constexpr float kDescClip = 0.2f;
+constexpr float kDescScale = 512.f;
+constexpr double kInitSigma = 0.5; // the blur the input is assumed to have
+
+int round_half_even(float v)
+{
+	return int(std::lrint(v));
+}
+
+int round_half_even(double v)
+{
+	return int(std::lrint(v));
+}
+
+// Reflect-101 (as cv::BORDER_REFLECT_101, repeated for images narrower than the kernel).
+int reflect(int p, int n)
+{
+	if (n == 1)
+		return 0;
+	while (p < 0 || p >= n)
+		p = p < 0 ? -p : 2 * n - 2 - p;
+	return p;
+}
+
+// A Gaussian of standard deviation sigma over the taps cv::GaussianBlur gives a float image
+// for Size(): radius round(4 sigma), weights normalised to sum 1.
+void make_kernel(double sigma, std::vector<float> &taps, int &radius)
+{
+	const int size = (round_half_even(sigma * 8 + 1)) | 1;
+	radius = size / 2;
+	std::vector<double> w(size_t(radius) + 1);
+	double sum = 0;
+	for (int i = 0; i <= radius; ++i) {
+		w[size_t(i)] = std::exp(-double(i) * i / (2 * sigma * sigma));
+		sum += i == 0 ? w[0] : 2 * w[size_t(i)];
+	}
+	taps.resize(size_t(radius) + 1);
+	for (int i = 0; i <= radius; ++i)
+		taps[size_t(i)] = float(w[size_t(i)] / sum);
+}
+
+// atan2(y, x) in degrees, 0..360, with Abramowitz and Stegun's 4.4.49 polynomial for atan on
+// [0, 1] (error below 1e-5 rad): branch-free, so that the loop vectorises.
+void atan2_degrees(const float *y, const float *x, float *out, int n)
+{
+	constexpr float a1 = 0.9998660f, a3 = -0.3302995f, a5 = 0.1801410f, a7 = -0.0851330f,
+			a9 = 0.0208351f;
+	constexpr float pi = 3.14159265358979f;
+	for (int i = 0; i < n; ++i) {
+		const float ax = std::fabs(x[i]), ay = std::fabs(y[i]);
+		const float lo = std::min(ax, ay), hi = std::max(ax, ay);
+		const float t = lo / (hi + FLT_MIN);
+		const float t2 = t * t;
+		float a = t * (a1 + t2 * (a3 + t2 * (a5 + t2 * (a7 + t2 * a9))));
+		a = ay > ax ? pi / 2 - a : a;
+		a = x[i] < 0 ? pi - a : a;
+		a = y[i] < 0 ? 2 * pi - a : a;
+		out[i] = a * (180.f / pi);
+	}
+}
+
+void magnitudes(const float *y, const float *x, float *out, int n)
+{
+	for (int i = 0; i < n; ++i)
+		out[i] = std::sqrt(x[i] * x[i] + y[i] * y[i]);
+}
+
+// cv::SIFT's keypoint order (KeyPointsFilter::removeDuplicatedSorted).
+bool opencv_order(const cv::KeyPoint &a, const cv::KeyPoint &b)
+{
+	if (a.pt.x != b.pt.x)
+		return a.pt.x < b.pt.x;
+	if (a.pt.y != b.pt.y)
+		return a.pt.y < b.pt.y;
+	if (a.size != b.size)
+		return a.size > b.size;
+	if (a.angle != b.angle)
+		return a.angle < b.angle;
+	if (a.response != b.response)
+		return a.response > b.response;
+	return a.octave > b.octave;
+}
+
+} // namespace
+
+int Sift::default_capacity(cv::Size max_image)
+{
+	return std::max(0, max_image.area()) / 16 + 256;
+}
+
+Sift::Sift(const SiftParams &params, cv::Size max_image)
+    : params_(params), max_image_(std::max(max_image.width, 1), std::max(max_image.height, 1))
+{
+	layers_ = std::max(1, params_.octave_layers);
+	capacity_ =
+		params_.max_keypoints > 0 ? params_.max_keypoints : default_capacity(max_image_);
+
+	const double sigma = params_.sigma;
+	make_kernel(std::sqrt(std::max(sigma * sigma - kInitSigma * kInitSigma * 4, 0.01)),
+		    base_kernel_.taps, base_kernel_.radius);
+	// Image i has blur sigma k^i (k = 2^(1/layers)); each is blurred from the one before
+	// by the difference (Lowe 2004 section 3).
+	kernels_.resize(size_t(layers_) + 3);
+	const double k = std::pow(2., 1. / layers_);
+	int max_radius = base_kernel_.radius;
+	for (int i = 1; i < layers_ + 3; ++i) {
+		const double prev = std::pow(k, double(i - 1)) * sigma, total = prev * k;
+		make_kernel(std::sqrt(total * total - prev * prev), kernels_[size_t(i)].taps,
+			    kernels_[size_t(i)].radius);
+		max_radius = std::max(max_radius, kernels_[size_t(i)].radius);
+	}
+
+	const size_t w = size_t(max_image_.width) * 2, h = size_t(max_image_.height) * 2;
+	gauss_.assign(size_t(layers_) + 3, std::vector<float>(w * h));
+	dog_.assign(size_t(layers_) + 2, std::vector<float>(w * h));
+	tmp_.resize(w * h);
+	row_.resize(w + 2 * size_t(max_radius));
+	emitted_.resize(w * h * size_t(layers_));
+
+	// The largest keypoint scale in octave pixels: layer + offset below layers + 1.
+	const float max_scale = float(sigma * std::pow(2., double(layers_ + 1) / layers_));
+	const int ori_radius = round_half_even(kOriRadius * max_scale) + 1;
+	const int desc_radius = round_half_even(kCellScale * max_scale * 1.4142135623730951f *
+						(kCells + 1) * 0.5f) +
+				1;
+	const int radius = std::max(ori_radius, desc_radius);
+	const size_t samples = size_t(2 * radius + 1) * size_t(2 * radius + 1);
+	for (auto *v : {&sx_, &sy_, &sw_, &srow_, &scol_, &sori_, &smag_})
+		v->resize(samples);
+	axis_w_.resize(size_t(radius) + 1);
+	hist_.resize(size_t(kCells + 2) * (kCells + 2) * (kDescBins + 2));
+	ohist_.resize(kOriBins + 4);
+	orient_hist_.resize(kOriBins);
+
+	descriptors_.create(capacity_, kDescLength, CV_32F);
+	order_.reserve(size_t(capacity_));
+	visited_.resize(size_t(capacity_));
+	row_tmp_.resize(kDescLength);
+}
+
+// Separable Gaussian, reflect-101 borders; dst may be src.
+void Sift::blur(const float *src, float *dst, int w, int h, const Kernel &k)
+{
+	const int r = k.radius;
+	const float *taps = k.taps.data();
+	float *pad = row_.data();
+	for (int y = 0; y < h; ++y) {
+		const float *in = src + size_t(y) * w;
+		float *out = tmp_.data() + size_t(y) * w;
+		std::memcpy(pad + r, in, sizeof(float) * size_t(w));
+		for (int i = 1; i <= r; ++i) {
+			pad[r - i] = in[reflect(-i, w)];
+			pad[r + w - 1 + i] = in[reflect(w - 1 + i, w)];
+		}
+		const float *centre = pad + r;
+		for (int x = 0; x < w; ++x)
+			out[x] = taps[0] * centre[x];
+		for (int j = 1; j <= r; ++j) {
+			const float t = taps[j];
+			const float *left = centre - j, *right = centre + j;
+			for (int x = 0; x < w; ++x)
+				out[x] += t * (left[x] + right[x]);
+		}
+	}
+	for (int y = 0; y < h; ++y) {
+		float *__restrict out = dst + size_t(y) * w;
+		const float *centre = tmp_.data() + size_t(y) * w;
+		for (int x = 0; x < w; ++x)
+			out[x] = taps[0] * centre[x];
+		for (int j = 1; j <= r; ++j) {
+			const float t = taps[j];
+			const float *__restrict up = tmp_.data() + size_t(reflect(y - j, h)) * w;
+			const float *__restrict down = tmp_.data() + size_t(reflect(y + j, h)) * w;
+			for (int x = 0; x < w; ++x)
+				out[x] += t * (up[x] + down[x]);
+		}
+	}
+}
+
+int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &keypoints,
+			     cv::Mat &descriptors)
+{
+	keypoints.clear();
+	dropped_ = 0;
+	weakest_ = -1;
+	if (grey.type() != CV_8UC1 || grey.cols > max_image_.width ||
+	    grey.rows > max_image_.height) {
+		descriptors = cv::Mat();
+		return -1;
+	}
+	if (keypoints.capacity() < size_t(capacity_))
+		keypoints.reserve(size_t(capacity_));
+	out_ = &keypoints;
+
+	const int w0 = grey.cols * 2, h0 = grey.rows * 2;
+	if (grey.empty() || std::min(w0, h0) <= 2 * kBorder) {
+		descriptors = descriptors_.rowRange(0, 0);
+		return 0;
+	}
+
+	// The doubled image (octave -1), bilinear as cv::resize INTER_LINEAR: sample x of the
+	// doubled row reads the input at x / 2 - 1/4, the edges replicated.
+	for (int y = 0; y < grey.rows; ++y) {
+		const std::uint8_t *in = grey.ptr<std::uint8_t>(y);
+		float *out = tmp_.data() + size_t(y) * w0;
+		const int n = grey.cols;
+		out[0] = in[0];
+		for (int x = 1; x < n; ++x) {
+			out[2 * x - 1] = 0.75f * float(in[x - 1]) + 0.25f * float(in[x]);
+			out[2 * x] = 0.25f * float(in[x - 1]) + 0.75f * float(in[x]);
+		}
+		out[2 * n - 1] = in[n - 1];
+	}
+	float *base = gauss_[0].data();
+	for (int y = 0; y < h0; ++y) {
+		const int i = y / 2;
+		const float *ri = tmp_.data() + size_t(i) * w0;
+		float *out = base + size_t(y) * w0;
+		if (y % 2 == 0 && i > 0) {
+			const float *up = ri - w0;
+			for (int x = 0; x < w0; ++x)
+				out[x] = 0.25f * up[x] + 0.75f * ri[x];
+		} else if (y % 2 == 1 && i + 1 < grey.rows) {
+			const float *down = ri + w0;
+			for (int x = 0; x < w0; ++x)
+				out[x] = 0.75f * ri[x] + 0.25f * down[x];
+		} else {
+			std::memcpy(out, ri, sizeof(float) * size_t(w0));
+		}
+	}
+	blur(base, base, w0, h0, base_kernel_);
+
+	const int octaves =
+		round_half_even(std::log(double(std::min(w0, h0))) / std::log(2.) - 2) + 1;
+	const float threshold = std::floor(0.5 * params_.contrast_threshold / layers_ * 255);
+	int w = w0, h = h0;
+	for (int o = 0; o < octaves && std::min(w, h) > 2 * kBorder; ++o) {
+		for (int i = 1; i < layers_ + 3; ++i)
+			blur(gauss_[size_t(i) - 1].data(), gauss_[size_t(i)].data(), w, h,
+			     kernels_[size_t(i)]);
+		const size_t n = size_t(w) * size_t(h);
+		for (int i = 0; i < layers_ + 2; ++i) {
+			const float *a = gauss_[size_t(i)].data(),
+				    *b = gauss_[size_t(i) + 1].data();
+			float *d = dog_[size_t(i)].data();
+			for (size_t p = 0; p < n; ++p)
+				d[p] = b[p] - a[p];
+		}
+		// The next octave starts from the image of twice the base blur, every other
+		// pixel; image 0 is not read again in this one.
+		const int nw = w / 2, nh = h / 2;
+		if (o + 1 < octaves) {
+			const float *src = gauss_[size_t(layers_)].data();
+			float *dst = gauss_[0].data();
+			for (int y = 0; y < nh; ++y)
+				for (int x = 0; x < nw; ++x)
+					dst[size_t(y) * nw + x] = src[size_t(2 * y) * w + 2 * x];
+		}
+
+		std::memset(emitted_.data(), 0, n * size_t(layers_));
+		for (int layer = 1; layer <= layers_; ++layer) {
+			const float *prev = dog_[size_t(layer) - 1].data();
+			const float *cur = dog_[size_t(layer)].data();
+			const float *next = dog_[size_t(layer) + 1].data();
+			for (int r = kBorder; r < h - kBorder; ++r) {
+				const size_t row = size_t(r) * w;
+				for (int c = kBorder; c < w - kBorder; ++c) {
+					const size_t p = row + size_t(c);
+					const float v = cur[p];
+					if (!(std::fabs(v) > threshold))
+						continue;
+					const size_t s = size_t(w);
+					bool extremum = true;
+					if (v > 0) {
+						for (const float *img : {prev, cur, next}) {
+							const float *q = img + p;
+							if (!(v >= q[-s - 1] && v >= q[-s] &&
+							      v >= q[-s + 1] && v >= q[-1] &&
+							      v >= q[0] && v >= q[1] &&
+							      v >= q[s - 1] && v >= q[s] &&
+							      v >= q[s + 1])) {
+								extremum = false;
+								break;
+							}
+						}
+					} else {
+						for (const float *img : {prev, cur, next}) {
+							const float *q = img + p;
+							if (!(v <= q[-s - 1] && v <= q[-s] &&
+							      v <= q[-s + 1] && v <= q[-1] &&
+							      v <= q[0] && v <= q[1] &&
+							      v <= q[s - 1] && v <= q[s] &&
+							      v <= q[s + 1])) {
+								extremum = false;
+								break;
+							}
+						}
+					}
+					if (!extremum)
+						continue;
+					Peak peak{o, layer, r, c, 0, 0, 0, 0};
+					if (refine(w, h, peak))
+						emit(peak, w, h);
+				}
+			}
+		}
+		w = nw;
+		h = nh;
+	}
+	finish(keypoints);
+	descriptors = descriptors_.rowRange(0, int(keypoints.size()));
+	return int(keypoints.size());
+}
+
+// Lowe 2004 section 4: fit a quadratic to D around the sample, move to the neighbour the
+// offset points to while it exceeds half a sample, then test contrast and edge response.
+bool Sift::refine(int w, int h, Peak &p) const
+{
+	constexpr float img_scale = 1.f / 255;
+	constexpr float d1 = img_scale * 0.5f, d2 = img_scale, dc = img_scale * 0.25f;
+	const int L = layers_;
+	const size_t s = size_t(w);
+	float xc = 0, xr = 0, xi = 0;
+	int step = 0;
+	for (; step < kMaxSteps; ++step) {
+		const float *cur = dog_[size_t(p.layer)].data() + size_t(p.r) * s + size_t(p.c);
+		const float *prev =
+			dog_[size_t(p.layer) - 1].data() + size_t(p.r) * s + size_t(p.c);
+		const float *next =
+			dog_[size_t(p.layer) + 1].data() + size_t(p.r) * s + size_t(p.c);
+		const float gx = (cur[1] - cur[-1]) * d1;
+		const float gy = (cur[s] - cur[-s]) * d1;
+		const float gs = (next[0] - prev[0]) * d1;
+		const float v2 = cur[0] * 2;
+		const float dxx = (cur[1] + cur[-1] - v2) * d2;
+		const float dyy = (cur[s] + cur[-s] - v2) * d2;
+		const float dss = (next[0] + prev[0] - v2) * d2;
+		const float dxy = (cur[s + 1] - cur[s - 1] - cur[-s + 1] + cur[-s - 1]) * dc;
+		const float dxs = (next[1] - next[-1] - prev[1] + prev[-1]) * dc;
+		const float dys = (next[s] - next[-s] - prev[s] + prev[-s]) * dc;
+		// Solve H x = g by Cramer's rule (H symmetric); a singular H gives x = 0.
+		const double a = dxx, b = dxy, c = dxs, d = dyy, e = dys, f = dss;
+		const double det = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c);
+		double x0 = 0, x1 = 0, x2 = 0;
+		if (det != 0) {
+			const double inv = 1 / det;
+			x0 = inv *
+			     (gx * (d * f - e * e) - b * (gy * f - e * gs) + c * (gy * e - d * gs));
+			x1 = inv *
+			     (a * (gy * f - e * gs) - gx * (b * f - e * c) + c * (b * gs - gy * c));
+			x2 = inv *
+			     (a * (d * gs - gy * e) - b * (b * gs - gy * c) + gx * (b * e - d * c));
+		}
+		xc = float(-x0);
+		xr = float(-x1);
+		xi = float(-x2);
+		if (std::fabs(xi) < 0.5f && std::fabs(xr) < 0.5f && std::fabs(xc) < 0.5f)
+			break;
+		constexpr float too_far = float(INT32_MAX / 3);
+		if (std::fabs(xi) > too_far || std::fabs(xr) > too_far || std::fabs(xc) > too_far)
+			return false;
+		p.c += round_half_even(xc);
+		p.r += round_half_even(xr);
+		p.layer += round_half_even(xi);
+		if (p.layer < 1 || p.layer > L || p.c < kBorder || p.c >= w - kBorder ||
+		    p.r < kBorder || p.r >= h - kBorder)
+			return false;
+	}
+	if (step >= kMaxSteps)
+		return false;
+
+	const float *cur = dog_[size_t(p.layer)].data() + size_t(p.r) * s + size_t(p.c);
+	const float *prev = dog_[size_t(p.layer) - 1].data() + size_t(p.r) * s + size_t(p.c);
+	const float *next = dog_[size_t(p.layer) + 1].data() + size_t(p.r) * s + size_t(p.c);
+	const float gx = (cur[1] - cur[-1]) * d1;
+	const float gy = (cur[s] - cur[-s]) * d1;
+	const float gs = (next[0] - prev[0]) * d1;
+	const float t = gx * xc + gy * xr + gs * xi;
+	const float contrast = cur[0] * img_scale + t * 0.5f;
+	if (std::fabs(contrast) * float(L) < float(params_.contrast_threshold))
+		return false;
+	// Principal curvatures (section 4.1): reject edges.
+	const float v2 = cur[0] * 2;
+	const float dxx = (cur[1] + cur[-1] - v2) * d2;
+	const float dyy = (cur[s] + cur[-s] - v2) * d2;
+	const float dxy = (cur[s + 1] - cur[s - 1] - cur[-s + 1] + cur[-s - 1]) * dc;
+	const float tr = dxx + dyy, det = dxx * dyy - dxy * dxy;
+	const float edge = float(params_.edge_threshold);
+	if (det <= 0 || tr * tr * edge >= (edge + 1) * (edge + 1) * det)
+		return false;
+	p.xc = xc;
+	p.xr = xr;
+	p.xi = xi;
+	p.contrast = contrast;
+	return true;
+}
+
+// Lowe 2004 section 5: gradient orientations around the keypoint, weighted by magnitude and
+// a Gaussian, in 36 bins, then smoothed with (1 4 6 4 1) / 16 around the circle.
+float Sift::orientation_histogram(const float *img, int w, int h, int x, int y, int radius,
+				  float weight_sigma)
+{
+	radius = std::min(radius, int(axis_w_.size()) - 1);
+	const float scale = -1.f / (2.f * weight_sigma * weight_sigma);
+	for (int i = 0; i <= radius; ++i)
+		axis_w_[size_t(i)] = std::exp(float(i * i) * scale);
+	int n = 0;
+	for (int i = -radius; i <= radius; ++i) {
+		const int yy = y + i;
+		if (yy <= 0 || yy >= h - 1)
+			continue;
+		const float *row = img + size_t(yy) * w;
+		const float wi = axis_w_[size_t(std::abs(i))];
+		for (int j = -radius; j <= radius; ++j) {
+			const int xx = x + j;
+			if (xx <= 0 || xx >= w - 1)
+				continue;
+			sx_[size_t(n)] = row[xx + 1] - row[xx - 1];
+			sy_[size_t(n)] = row[xx - w] - row[xx + w];
+			sw_[size_t(n)] = wi * axis_w_[size_t(std::abs(j))];
+			++n;
+		}
+	}
+	atan2_degrees(sy_.data(), sx_.data(), sori_.data(), n);
+	magnitudes(sy_.data(), sx_.data(), smag_.data(), n);
+	float *t = ohist_.data() + 2;
+	std::fill(ohist_.begin(), ohist_.end(), 0.f);
+	for (int k = 0; k < n; ++k) {
+		int bin = round_half_even(float(kOriBins) / 360.f * sori_[size_t(k)]);
+		bin = bin >= kOriBins ? bin - kOriBins : bin < 0 ? bin + kOriBins : bin;
+		t[bin] += sw_[size_t(k)] * smag_[size_t(k)];
+	}
+	t[-1] = t[kOriBins - 1];
+	t[-2] = t[kOriBins - 2];
+	t[kOriBins] = t[0];
+	t[kOriBins + 1] = t[1];
+	float top = 0;
+	for (int i = 0; i < kOriBins; ++i) {
+		orient_hist_[size_t(i)] = (t[i - 2] + t[i + 2]) * (1.f / 16) +
+					  (t[i - 1] + t[i + 1]) * (4.f / 16) + t[i] * (6.f / 16);
+		top = i == 0 ? orient_hist_[0] : std::max(top, orient_hist_[size_t(i)]);
+	}
+	return top;
+}
+
+// Lowe 2004 section 6: gradients in a window rotated to the keypoint's angle, in 4x4 cells
+// of 3 scales, 8 orientation bins each, spread trilinearly, Gaussian weighted (sigma half
+// the window); normalised, clipped at 0.2, normalised again and scaled to 0..255.
+void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angle, float scale,
+		      float *out)
+{
+	const int px = round_half_even(pt.x), py = round_half_even(pt.y);
+	const float rad = angle * float(CV_PI / 180);
+	float cos_t = std::cos(rad), sin_t = std::sin(rad);
+	const float bins_per_degree = kDescBins / 360.f;
+	const float exp_scale = -1.f / (kCells * kCells * 0.5f);
+	const float cell = kCellScale * scale;
+	int radius = round_half_even(cell * 1.4142135623730951f * (kCells + 1) * 0.5f);
+	radius = std::min(radius, int(std::sqrt(double(w) * w + double(h) * h)));
+	radius = std::min(radius, int(axis_w_.size()) - 1);
+	cos_t /= cell;
+	sin_t /= cell;
+	// The weight of a sample at (i, j) pixels: exp(-(i^2 + j^2) / cell^2 / (d^2 / 2)).
+	for (int i = 0; i <= radius; ++i)
+		axis_w_[size_t(i)] = std::exp(float(i * i) / (cell * cell) * exp_scale);
+
+	int n = 0;
+	const float half = kCells / 2 - 0.5f;
+	for (int i = -radius; i <= radius; ++i) {
+		const int r = py + i;
+		if (r <= 0 || r >= h - 1)
+			continue;
+		const float *row = img + size_t(r) * w;
+		const float wi = axis_w_[size_t(std::abs(i))];
+		for (int j = -radius; j <= radius; ++j) {
+			const int c = px + j;
+			const float c_rot = float(j) * cos_t - float(i) * sin_t;
+			const float r_rot = float(j) * sin_t + float(i) * cos_t;
+			const float rbin = r_rot + half, cbin = c_rot + half;
+			if (rbin > -1 && rbin < kCells && cbin > -1 && cbin < kCells && c > 0 &&
+			    c < w - 1) {
+				sx_[size_t(n)] = row[c + 1] - row[c - 1];
+				sy_[size_t(n)] = row[c - w] - row[c + w];
+				srow_[size_t(n)] = rbin;
+				scol_[size_t(n)] = cbin;
+				sw_[size_t(n)] = wi * axis_w_[size_t(std::abs(j))];
+				++n;
+			}
+		}
+	}
+	atan2_degrees(sy_.data(), sx_.data(), sori_.data(), n);
+	magnitudes(sy_.data(), sx_.data(), smag_.data(), n);
+
+	constexpr int stride_o = kDescBins + 2, stride_c = (kCells + 2) * stride_o;
+	float *hist = hist_.data();
+	std::fill(hist_.begin(), hist_.end(), 0.f);
+	for (int k = 0; k < n; ++k) {
+		float rbin = srow_[size_t(k)], cbin = scol_[size_t(k)];
+		float obin = (sori_[size_t(k)] - angle) * bins_per_degree;
+		const float mag = smag_[size_t(k)] * sw_[size_t(k)];
+		const int r0 = int(std::floor(rbin)), c0 = int(std::floor(cbin));
+		int o0 = int(std::floor(obin));
+		rbin -= float(r0);
+		cbin -= float(c0);
+		obin -= float(o0);
+		o0 = o0 < 0 ? o0 + kDescBins : o0 >= kDescBins ? o0 - kDescBins : o0;
+		const float v_r1 = mag * rbin, v_r0 = mag - v_r1;
+		const float v_rc11 = v_r1 * cbin, v_rc10 = v_r1 - v_rc11;
+		const float v_rc01 = v_r0 * cbin, v_rc00 = v_r0 - v_rc01;
+		const float v111 = v_rc11 * obin, v110 = v_rc11 - v111;
+		const float v101 = v_rc10 * obin, v100 = v_rc10 - v101;
+		const float v011 = v_rc01 * obin, v010 = v_rc01 - v011;
+		const float v001 = v_rc00 * obin, v000 = v_rc00 - v001;
+		float *b = hist + (r0 + 1) * stride_c + (c0 + 1) * stride_o + o0;
+		b[0] += v000;
+		b[1] += v001;
+		b[stride_o] += v010;
+		b[stride_o + 1] += v011;
+		b[stride_c] += v100;
+		b[stride_c + 1] += v101;
+		b[stride_c + stride_o] += v110;
+		b[stride_c + stride_o + 1] += v111;
+	}
+	// The orientation bins wrap around.
+	for (int i = 0; i < kCells; ++i)
+		for (int j = 0; j < kCells; ++j) {
+			float *b = hist + (i + 1) * stride_c + (j + 1) * stride_o;
+			b[0] += b[kDescBins];
+			b[1] += b[kDescBins + 1];
+			std::memcpy(out + (i * kCells + j) * kDescBins, b,
+				    sizeof(float) * kDescBins);
+		}
+	float norm2 = 0;
+	for (int k = 0; k < kDescLength; ++k)
+		norm2 += out[k] * out[k];
+	const float clip = std::sqrt(norm2) * kDescClip;
+	norm2 = 0;
+	for (int k = 0; k < kDescLength; ++k) {
+		out[k] = std::min(out[k], clip);
+		norm2 += out[k] * out[k];
+	}
+	const float f = kDescScale / std::max(std::sqrt(norm2), FLT_EPSILON);
+	for (int k = 0; k < kDescLength; ++k)
+		out[k] = std::min(255.f, std::max(0.f, std::nearbyint(out[k] * f)));
+}
+
+void Sift::emit(const Peak &p, int w, int h)
+{
+	// One refined position gives the same keypoints whichever extremum led to it: cv::SIFT
+	// removes them as duplicates afterwards.
+	std::uint8_t &seen = emitted_[(size_t(p.layer - 1) * h + size_t(p.r)) * w + size_t(p.c)];
+	if (seen)
+		return;
+	seen = 1;
+	const float sigma = float(params_.sigma);
+	const int L = layers_;
+	const int o = p.octave;
+	// In the doubled image's pixels first, as cv::SIFT computes them, then halved.
+	const float size2 =
+		sigma * std::pow(2.f, (float(p.layer) + p.xi) / float(L)) * float(1 << o) * 2;
+	const cv::Point2f pt2((float(p.c) + p.xc) * float(1 << o),
+			      (float(p.r) + p.xr) * float(1 << o));
+	const int packed = o + (p.layer << 8) + (round_half_even((p.xi + 0.5f) * 255) << 16);
+
+	const float *img = gauss_[size_t(p.layer)].data();
+	const float scl = size2 * 0.5f / float(1 << o);
+	const float top = orientation_histogram(img, w, h, p.c, p.r,
+						round_half_even(kOriRadius * scl), kOriSigma * scl);
+	const float threshold = top * kOriPeak;
+	const float *hist = orient_hist_.data();
+	std::vector<cv::KeyPoint> &kps = *out_;
+	for (int j = 0; j < kOriBins; ++j) {
+		const int l = j > 0 ? j - 1 : kOriBins - 1, r = j < kOriBins - 1 ? j + 1 : 0;
+		if (!(hist[j] > hist[l] && hist[j] > hist[r] && hist[j] >= threshold))
+			continue;
+		float bin =
+			float(j) + 0.5f * (hist[l] - hist[r]) / (hist[l] - 2 * hist[j] + hist[r]);
+		bin = bin < 0 ? kOriBins + bin : bin >= kOriBins ? bin - kOriBins : bin;
+		float angle = 360.f - (360.f / kOriBins) * bin;
+		if (std::fabs(angle - 360.f) < FLT_EPSILON)
+			angle = 0.f;
+
+		cv::KeyPoint kp;
+		kp.pt = pt2 * 0.5f;
+		kp.size = size2 * 0.5f;
+		kp.angle = angle;
+		kp.response = std::fabs(p.contrast);
+		kp.octave = (packed & ~255) | ((packed - 1) & 255);
+		int slot;
+		if (int(kps.size()) < capacity_) {
+			slot = int(kps.size());
+			kp.class_id = slot;
+			kps.push_back(kp);
+		} else {
+			++dropped_;
+			if (weakest_ < 0) {
+				weakest_ = 0;
+				for (int k = 1; k < capacity_; ++k)
+					if (kps[size_t(k)].response <
+					    kps[size_t(weakest_)].response)
+						weakest_ = k;
+			}
+			if (!(kp.response > kps[size_t(weakest_)].response))
+				continue;
+			slot = weakest_;
+			kp.class_id = slot;
+			kps[size_t(slot)] = kp;
+			weakest_ = 0;
+			for (int k = 1; k < capacity_; ++k)
+				if (kps[size_t(k)].response < kps[size_t(weakest_)].response)
+					weakest_ = k;
+		}
+		// cv::SIFT's descriptor reads the keypoint back from its reported form.
+		const float back = 2.f / float(1 << o); // octave o is 2^(o-1) input pixels
+		float desc_angle = 360.f - kp.angle;
+		if (std::fabs(desc_angle - 360.f) < FLT_EPSILON)
+			desc_angle = 0.f;
+		descriptor(img, w, h, kp.pt * back, desc_angle, kp.size * back * 0.5f,
+			   descriptors_.ptr<float>(slot));
+	}
+}
+
+// max_features, then cv::SIFT's order; the descriptor rows follow their keypoints (class_id
+// holds each keypoint's row until here).
+void Sift::finish(std::vector<cv::KeyPoint> &kps)
+{
+	const size_t all = kps.size();
+	size_t kept = all;
+	if (params_.max_features > 0 && all > size_t(params_.max_features)) {
+		const size_t m = size_t(params_.max_features);
+		auto stronger = [](const cv::KeyPoint &a, const cv::KeyPoint &b) {
+			return a.response > b.response;
+		};
+		std::nth_element(kps.begin(), kps.begin() + std::ptrdiff_t(m) - 1, kps.end(),
+				 stronger);
+		const float edge = kps[m - 1].response;
+		kept = size_t(std::partition(kps.begin() + std::ptrdiff_t(m), kps.end(),
+					     [edge](const cv::KeyPoint &k) {
+						     return k.response >= edge;
+					     }) -
+			      kps.begin());
+	}
+	std::sort(kps.begin(), kps.begin() + std::ptrdiff_t(kept), opencv_order);
+	// Row i takes row kps[i].class_id: follow each cycle of the permutation once.
+	std::fill(visited_.begin(), visited_.begin() + std::ptrdiff_t(all), std::uint8_t(0));
+	for (size_t start = 0; start < all; ++start) {
+		if (visited_[start])
+			continue;
+		std::memcpy(row_tmp_.data(), descriptors_.ptr<float>(int(start)),
+			    sizeof(float) * kDescLength);
+		size_t i = start;
+		for (;;) {
+			visited_[i] = 1;
+			const size_t from = size_t(kps[i].class_id);
+			if (from == start) {
+				std::memcpy(descriptors_.ptr<float>(int(i)), row_tmp_.data(),
+					    sizeof(float) * kDescLength);
+				break;
+			}
+			std::memcpy(descriptors_.ptr<float>(int(i)),
+				    descriptors_.ptr<float>(int(from)),
+				    sizeof(float) * kDescLength);
+			i = from;
+		}
+	}
+	kps.resize(kept);
+	for (cv::KeyPoint &k : kps)
+		k.class_id = -1;
+}
+
+} // namespace handtrack
