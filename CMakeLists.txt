@@ -83,10 +83,11 @@ target_compile_definitions(handtrack PUBLIC HANDTRACK_VERSION="${PROJECT_VERSION
 # from sqrt (its argument is positive), which would keep its row loops from vectorising.
 set_source_files_properties(src/haar_cascade.cpp PROPERTIES COMPILE_OPTIONS
 	"-ffp-contract=off;-fno-math-errno")
-# SIFT: no errno from sqrt, so that its gradient loops vectorise; one rounding per operation
-# on every target, so that its keypoints do not depend on the instruction set.
+# SIFT: no errno from sqrt and no trapping float operations, so that its gradient loops
+# vectorise (neither changes a result); one rounding per operation on every target, so that
+# its keypoints do not depend on the instruction set.
 set_source_files_properties(src/sift.cpp PROPERTIES COMPILE_OPTIONS
-	"-ffp-contract=off;-fno-math-errno")
+	"-ffp-contract=off;-fno-math-errno;-fno-trapping-math")
 
 # LBP kernels: one generic source (src/simd/lbp_kernel.hpp) compiled once per
 # instruction set; src/lbp.cpp picks one at run time.

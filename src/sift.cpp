@@ -139,6 +139,7 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 	tmp_.resize(w * h);
 	row_.resize(w + 2 * size_t(max_radius));
 	emitted_.resize(w * h * size_t(layers_));
+	flags_.resize(w);
 
 	// The largest keypoint scale in octave pixels: layer + offset below layers + 1.
 	const float max_scale = float(sigma * std::pow(2., double(layers_ + 1) / layers_));
@@ -151,6 +152,8 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 	for (auto *v : {&sx_, &sy_, &sw_, &srow_, &scol_, &sori_, &smag_})
 		v->resize(samples);
 	axis_w_.resize(size_t(radius) + 1);
+	sweights_.resize(8 * samples);
+	sindex_.resize(samples);
 	hist_.resize(size_t(kCells + 2) * (kCells + 2) * (kDescBins + 2));
 	ohist_.resize(kOriBins + 4);
 	orient_hist_.resize(kOriBins);
@@ -176,9 +179,27 @@ void Sift::blur(const float *src, float *dst, int w, int h, const Kernel &k)
 			pad[r + w - 1 + i] = in[reflect(w - 1 + i, w)];
 		}
 		const float *centre = pad + r;
-		for (int x = 0; x < w; ++x)
-			out[x] = taps[0] * centre[x];
-		for (int j = 1; j <= r; ++j) {
+		int j = 1;
+		if (r >= 3) {
+			const float t0 = taps[0], t1 = taps[1], t2 = taps[2], t3 = taps[3];
+			for (int x = 0; x < w; ++x)
+				out[x] = t0 * centre[x] + t1 * (centre[x - 1] + centre[x + 1]) +
+					 t2 * (centre[x - 2] + centre[x + 2]) +
+					 t3 * (centre[x - 3] + centre[x + 3]);
+			j = 4;
+		} else {
+			for (int x = 0; x < w; ++x)
+				out[x] = taps[0] * centre[x];
+		}
+		for (; j + 3 <= r; j += 4) {
+			const float t0 = taps[j], t1 = taps[j + 1], t2 = taps[j + 2], t3 = taps[j + 3];
+			const float *c = centre;
+			for (int x = 0; x < w; ++x)
+				out[x] += t0 * (c[x - j] + c[x + j]) + t1 * (c[x - j - 1] + c[x + j + 1]) +
+					  t2 * (c[x - j - 2] + c[x + j + 2]) +
+					  t3 * (c[x - j - 3] + c[x + j + 3]);
+		}
+		for (; j <= r; ++j) {
 			const float t = taps[j];
 			const float *left = centre - j, *right = centre + j;
 			for (int x = 0; x < w; ++x)
@@ -188,12 +209,34 @@ void Sift::blur(const float *src, float *dst, int w, int h, const Kernel &k)
 	for (int y = 0; y < h; ++y) {
 		float *__restrict out = dst + size_t(y) * w;
 		const float *centre = tmp_.data() + size_t(y) * w;
-		for (int x = 0; x < w; ++x)
-			out[x] = taps[0] * centre[x];
-		for (int j = 1; j <= r; ++j) {
+		const auto line = [&](int d) { return tmp_.data() + size_t(reflect(y + d, h)) * w; };
+		int j = 1;
+		if (r >= 3) {
+			const float t0 = taps[0], t1 = taps[1], t2 = taps[2], t3 = taps[3];
+			const float *__restrict u1 = line(-1), *__restrict d1 = line(1);
+			const float *__restrict u2 = line(-2), *__restrict d2 = line(2);
+			const float *__restrict u3 = line(-3), *__restrict d3 = line(3);
+			for (int x = 0; x < w; ++x)
+				out[x] = t0 * centre[x] + t1 * (u1[x] + d1[x]) + t2 * (u2[x] + d2[x]) +
+					 t3 * (u3[x] + d3[x]);
+			j = 4;
+		} else {
+			for (int x = 0; x < w; ++x)
+				out[x] = taps[0] * centre[x];
+		}
+		for (; j + 3 <= r; j += 4) {
+			const float t0 = taps[j], t1 = taps[j + 1], t2 = taps[j + 2], t3 = taps[j + 3];
+			const float *__restrict u0 = line(-j), *__restrict d0 = line(j);
+			const float *__restrict u1 = line(-j - 1), *__restrict d1 = line(j + 1);
+			const float *__restrict u2 = line(-j - 2), *__restrict d2 = line(j + 2);
+			const float *__restrict u3 = line(-j - 3), *__restrict d3 = line(j + 3);
+			for (int x = 0; x < w; ++x)
+				out[x] += t0 * (u0[x] + d0[x]) + t1 * (u1[x] + d1[x]) +
+					  t2 * (u2[x] + d2[x]) + t3 * (u3[x] + d3[x]);
+		}
+		for (; j <= r; ++j) {
 			const float t = taps[j];
-			const float *__restrict up = tmp_.data() + size_t(reflect(y - j, h)) * w;
-			const float *__restrict down = tmp_.data() + size_t(reflect(y + j, h)) * w;
+			const float *__restrict up = line(-j), *__restrict down = line(j);
 			for (int x = 0; x < w; ++x)
 				out[x] += t * (up[x] + down[x]);
 		}
@@ -287,36 +330,44 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 			const float *next = dog_[size_t(layer) + 1].data();
 			for (int r = kBorder; r < h - kBorder; ++r) {
 				const size_t row = size_t(r) * w;
+				// A branch-free first test against the 6 nearest neighbours, which
+				// most samples fail; the survivors are tested against all 26.
+				{
+					const float *q = cur + row, *pq = prev + row, *nq = next + row;
+					const size_t s = size_t(w);
+					std::uint8_t *f = flags_.data();
+					for (int c = kBorder; c < w - kBorder; ++c) {
+						const float v = q[c];
+						const int high = (v > threshold) & (v >= q[c - 1]) &
+								 (v >= q[c + 1]) & (v >= q[c - s]) &
+								 (v >= q[c + s]) & (v >= pq[c]) &
+								 (v >= nq[c]);
+						const int low = (v < -threshold) & (v <= q[c - 1]) &
+								(v <= q[c + 1]) & (v <= q[c - s]) &
+								(v <= q[c + s]) & (v <= pq[c]) &
+								(v <= nq[c]);
+						f[c] = std::uint8_t(high | low);
+					}
+				}
 				for (int c = kBorder; c < w - kBorder; ++c) {
+					if (!flags_[size_t(c)])
+						continue;
 					const size_t p = row + size_t(c);
 					const float v = cur[p];
-					if (!(std::fabs(v) > threshold))
-						continue;
 					const size_t s = size_t(w);
 					bool extremum = true;
-					if (v > 0) {
-						for (const float *img : {prev, cur, next}) {
-							const float *q = img + p;
-							if (!(v >= q[-s - 1] && v >= q[-s] &&
-							      v >= q[-s + 1] && v >= q[-1] &&
-							      v >= q[0] && v >= q[1] &&
-							      v >= q[s - 1] && v >= q[s] &&
-							      v >= q[s + 1])) {
-								extremum = false;
-								break;
-							}
-						}
-					} else {
-						for (const float *img : {prev, cur, next}) {
-							const float *q = img + p;
-							if (!(v <= q[-s - 1] && v <= q[-s] &&
-							      v <= q[-s + 1] && v <= q[-1] &&
-							      v <= q[0] && v <= q[1] &&
-							      v <= q[s - 1] && v <= q[s] &&
-							      v <= q[s + 1])) {
-								extremum = false;
-								break;
-							}
+					for (const float *img : {prev, cur, next}) {
+						const float *q = img + p;
+						if (v > 0 ? !(v >= q[-s - 1] && v >= q[-s + 1] &&
+							      v >= q[s - 1] && v >= q[s + 1] &&
+							      v >= q[-s] && v >= q[s] && v >= q[-1] &&
+							      v >= q[1] && v >= q[0])
+							  : !(v <= q[-s - 1] && v <= q[-s + 1] &&
+							      v <= q[s - 1] && v <= q[s + 1] &&
+							      v <= q[-s] && v <= q[s] && v <= q[-1] &&
+							      v <= q[1] && v <= q[0])) {
+							extremum = false;
+							break;
 						}
 					}
 					if (!extremum)
@@ -495,7 +546,24 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 			continue;
 		const float *row = img + size_t(r) * w;
 		const float wi = axis_w_[size_t(std::abs(i))];
-		for (int j = -radius; j <= radius; ++j) {
+		// The columns whose rotated coordinates can fall inside the grid, one sample
+		// wider each side than exact, then tested exactly.
+		int jl = std::max(-radius, 1 - px), jh = std::min(radius, w - 2 - px);
+		const auto clamp_to = [&](float a, float b) { // a j + b in (-1, cells)
+			if (std::fabs(a) < 1e-6f) {
+				if (!(b > -1 && b < kCells))
+					jh = jl - 1;
+				return;
+			}
+			float lo = (-1 - b) / a, hi = (kCells - b) / a;
+			if (a < 0)
+				std::swap(lo, hi);
+			jl = std::max(jl, int(std::floor(lo)) - 1);
+			jh = std::min(jh, int(std::ceil(hi)) + 1);
+		};
+		clamp_to(cos_t, half - float(i) * sin_t);
+		clamp_to(sin_t, half + float(i) * cos_t);
+		for (int j = jl; j <= jh; ++j) {
 			const int c = px + j;
 			const float c_rot = float(j) * cos_t - float(i) * sin_t;
 			const float r_rot = float(j) * sin_t + float(i) * cos_t;
@@ -515,18 +583,23 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 	magnitudes(sy_.data(), sx_.data(), smag_.data(), n);
 
 	constexpr int stride_o = kDescBins + 2, stride_c = (kCells + 2) * stride_o;
-	float *hist = hist_.data();
-	std::fill(hist_.begin(), hist_.end(), 0.f);
+	// Trilinear weights first, in a loop that vectorises (the floors by truncation of
+	// positive values, corrected), then the scatter into the histogram.
+	float *wt = sweights_.data();
+	int *bin_index = sindex_.data();
 	for (int k = 0; k < n; ++k) {
 		float rbin = srow_[size_t(k)], cbin = scol_[size_t(k)];
 		float obin = (sori_[size_t(k)] - angle) * bins_per_degree;
 		const float mag = smag_[size_t(k)] * sw_[size_t(k)];
-		const int r0 = int(std::floor(rbin)), c0 = int(std::floor(cbin));
-		int o0 = int(std::floor(obin));
+		int r0 = int(rbin + 1) - 1, c0 = int(cbin + 1) - 1, o0 = int(obin + 16) - 16;
+		r0 -= int(float(r0) > rbin);
+		c0 -= int(float(c0) > cbin);
+		o0 -= int(float(o0) > obin);
 		rbin -= float(r0);
 		cbin -= float(c0);
 		obin -= float(o0);
-		o0 = o0 < 0 ? o0 + kDescBins : o0 >= kDescBins ? o0 - kDescBins : o0;
+		o0 = o0 < 0 ? o0 + kDescBins : o0;
+		o0 = o0 >= kDescBins ? o0 - kDescBins : o0;
 		const float v_r1 = mag * rbin, v_r0 = mag - v_r1;
 		const float v_rc11 = v_r1 * cbin, v_rc10 = v_r1 - v_rc11;
 		const float v_rc01 = v_r0 * cbin, v_rc00 = v_r0 - v_rc01;
@@ -534,15 +607,30 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 		const float v101 = v_rc10 * obin, v100 = v_rc10 - v101;
 		const float v011 = v_rc01 * obin, v010 = v_rc01 - v011;
 		const float v001 = v_rc00 * obin, v000 = v_rc00 - v001;
-		float *b = hist + (r0 + 1) * stride_c + (c0 + 1) * stride_o + o0;
-		b[0] += v000;
-		b[1] += v001;
-		b[stride_o] += v010;
-		b[stride_o + 1] += v011;
-		b[stride_c] += v100;
-		b[stride_c + 1] += v101;
-		b[stride_c + stride_o] += v110;
-		b[stride_c + stride_o + 1] += v111;
+		float *q = wt + 8 * k;
+		q[0] = v000;
+		q[1] = v001;
+		q[2] = v010;
+		q[3] = v011;
+		q[4] = v100;
+		q[5] = v101;
+		q[6] = v110;
+		q[7] = v111;
+		bin_index[k] = (r0 + 1) * stride_c + (c0 + 1) * stride_o + o0;
+	}
+	float *hist = hist_.data();
+	std::fill(hist_.begin(), hist_.end(), 0.f);
+	for (int k = 0; k < n; ++k) {
+		const float *q = wt + 8 * k;
+		float *b = hist + bin_index[k];
+		b[0] += q[0];
+		b[1] += q[1];
+		b[stride_o] += q[2];
+		b[stride_o + 1] += q[3];
+		b[stride_c] += q[4];
+		b[stride_c + 1] += q[5];
+		b[stride_c + stride_o] += q[6];
+		b[stride_c + stride_o + 1] += q[7];
 	}
 	// The orientation bins wrap around.
 	for (int i = 0; i < kCells; ++i)

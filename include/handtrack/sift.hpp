@@ -101,10 +101,13 @@ private:
 	// One octave's Gaussian and difference images, each sized for the doubled input.
 	std::vector<std::vector<float>> gauss_, dog_;
 	std::vector<float> tmp_, row_;
+	std::vector<std::uint8_t> flags_;   // one row's candidate extrema
 	std::vector<std::uint8_t> emitted_; // refined (layer, r, c) already emitted, per octave
 
 	// Gradient samples of one keypoint's orientation histogram or descriptor.
 	std::vector<float> sx_, sy_, sw_, srow_, scol_, sori_, smag_, axis_w_;
+	std::vector<float> sweights_; // 8 trilinear weights per descriptor sample
+	std::vector<int> sindex_;
 	std::vector<float> hist_, ohist_, orient_hist_;
 
 	std::vector<cv::KeyPoint> *out_ = nullptr;
