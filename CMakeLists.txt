@@ -260,6 +260,16 @@ if(NOT HANDTRACK_SANITIZE)
 				--modes T,DT --kernels fast
 				--require-zero resize,colour,face,skin,background,clusters,hands)
 	endif()
+	if(HANDTRACK_TESTS)
+		# Sift allocates nothing after construction (tests/sift_allocations.cpp): counted
+		# by the same replacement malloc, so in a program of its own.
+		add_executable(handtrack_sift_alloc_test tests/sift_allocations.cpp
+			bench/heap_counter.cpp)
+		target_include_directories(handtrack_sift_alloc_test PRIVATE bench)
+		target_link_libraries(handtrack_sift_alloc_test PRIVATE handtrack GTest::gtest
+			GTest::gtest_main)
+		gtest_discover_tests(handtrack_sift_alloc_test DISCOVERY_TIMEOUT 60)
+	endif()
 	add_library(handtrack_heap_counter SHARED bench/heap_counter.cpp)
 	foreach(tool load soak)
 		add_executable(handtrack_${tool} bench/daemon_${tool}.cpp)

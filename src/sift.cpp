@@ -138,6 +138,7 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 	dog_.assign(size_t(layers_) + 2, std::vector<float>(w * h));
 	tmp_.resize(w * h);
 	row_.resize(w + 2 * size_t(max_radius));
+	lines_.resize(2 * size_t(max_radius) + 1);
 	emitted_.resize(w * h * size_t(layers_));
 	flags_.resize(w);
 
@@ -164,82 +165,117 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 	row_tmp_.resize(kDescLength);
 }
 
-// Separable Gaussian, reflect-101 borders; dst may be src.
-void Sift::blur(const float *src, float *dst, int w, int h, const Kernel &k)
+namespace
+{
+
+// The blur's row and column passes, also built for AVX2 where the compiler can (picked at
+// load time); -ffp-contract=off keeps both builds' sums the same.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define HANDTRACK_SIFT_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define HANDTRACK_SIFT_CLONES
+#endif
+
+// out[x] = sum_j taps[|j|] centre[x + j] over -r..r (centre padded by r each side), taps
+// four at a time so that out is read and written once per four.
+HANDTRACK_SIFT_CLONES void blur_row(const float *centre, float *__restrict out, int w,
+				    const float *taps, int r)
+{
+	int j = 1;
+	if (r >= 3) {
+		const float t0 = taps[0], t1 = taps[1], t2 = taps[2], t3 = taps[3];
+		for (int x = 0; x < w; ++x)
+			out[x] = t0 * centre[x] + t1 * (centre[x - 1] + centre[x + 1]) +
+				 t2 * (centre[x - 2] + centre[x + 2]) +
+				 t3 * (centre[x - 3] + centre[x + 3]);
+		j = 4;
+	} else {
+		for (int x = 0; x < w; ++x)
+			out[x] = taps[0] * centre[x];
+	}
+	for (; j + 3 <= r; j += 4) {
+		const float t0 = taps[j], t1 = taps[j + 1], t2 = taps[j + 2], t3 = taps[j + 3];
+		const float *c = centre;
+		for (int x = 0; x < w; ++x)
+			out[x] += t0 * (c[x - j] + c[x + j]) + t1 * (c[x - j - 1] + c[x + j + 1]) +
+				  t2 * (c[x - j - 2] + c[x + j + 2]) +
+				  t3 * (c[x - j - 3] + c[x + j + 3]);
+	}
+	for (; j <= r; ++j) {
+		const float t = taps[j];
+		const float *left = centre - j, *right = centre + j;
+		for (int x = 0; x < w; ++x)
+			out[x] += t * (left[x] + right[x]);
+	}
+}
+
+// The same down a column: line[j] is row y + j (j in -r..r, borders already reflected).
+// With below (the image blurred), also diff = out - below: the difference of Gaussians
+// while the row is in cache.
+HANDTRACK_SIFT_CLONES void blur_column(const float *const *line, float *__restrict out, int w,
+				       const float *taps, int r, const float *below,
+				       float *__restrict diff)
+{
+	int j = 1;
+	const float *__restrict centre = line[0];
+	if (r >= 3) {
+		const float t0 = taps[0], t1 = taps[1], t2 = taps[2], t3 = taps[3];
+		const float *__restrict u1 = line[-1], *__restrict d1 = line[1];
+		const float *__restrict u2 = line[-2], *__restrict d2 = line[2];
+		const float *__restrict u3 = line[-3], *__restrict d3 = line[3];
+		for (int x = 0; x < w; ++x)
+			out[x] = t0 * centre[x] + t1 * (u1[x] + d1[x]) + t2 * (u2[x] + d2[x]) +
+				 t3 * (u3[x] + d3[x]);
+		j = 4;
+	} else {
+		for (int x = 0; x < w; ++x)
+			out[x] = taps[0] * centre[x];
+	}
+	for (; j + 3 <= r; j += 4) {
+		const float t0 = taps[j], t1 = taps[j + 1], t2 = taps[j + 2], t3 = taps[j + 3];
+		const float *__restrict u0 = line[-j], *__restrict d0 = line[j];
+		const float *__restrict u1 = line[-j - 1], *__restrict d1 = line[j + 1];
+		const float *__restrict u2 = line[-j - 2], *__restrict d2 = line[j + 2];
+		const float *__restrict u3 = line[-j - 3], *__restrict d3 = line[j + 3];
+		for (int x = 0; x < w; ++x)
+			out[x] += t0 * (u0[x] + d0[x]) + t1 * (u1[x] + d1[x]) +
+				  t2 * (u2[x] + d2[x]) + t3 * (u3[x] + d3[x]);
+	}
+	for (; j <= r; ++j) {
+		const float t = taps[j];
+		const float *__restrict up = line[-j], *__restrict down = line[j];
+		for (int x = 0; x < w; ++x)
+			out[x] += t * (up[x] + down[x]);
+	}
+	if (diff != nullptr)
+		for (int x = 0; x < w; ++x)
+			diff[x] = out[x] - below[x];
+}
+
+} // namespace
+
+// Separable Gaussian, reflect-101 borders; dst may be src when dog is null. With dog, also
+// dog = dst - src.
+void Sift::blur(const float *src, float *dst, int w, int h, const Kernel &k, float *dog)
 {
 	const int r = k.radius;
 	const float *taps = k.taps.data();
 	float *pad = row_.data();
 	for (int y = 0; y < h; ++y) {
 		const float *in = src + size_t(y) * w;
-		float *out = tmp_.data() + size_t(y) * w;
 		std::memcpy(pad + r, in, sizeof(float) * size_t(w));
 		for (int i = 1; i <= r; ++i) {
 			pad[r - i] = in[reflect(-i, w)];
 			pad[r + w - 1 + i] = in[reflect(w - 1 + i, w)];
 		}
-		const float *centre = pad + r;
-		int j = 1;
-		if (r >= 3) {
-			const float t0 = taps[0], t1 = taps[1], t2 = taps[2], t3 = taps[3];
-			for (int x = 0; x < w; ++x)
-				out[x] = t0 * centre[x] + t1 * (centre[x - 1] + centre[x + 1]) +
-					 t2 * (centre[x - 2] + centre[x + 2]) +
-					 t3 * (centre[x - 3] + centre[x + 3]);
-			j = 4;
-		} else {
-			for (int x = 0; x < w; ++x)
-				out[x] = taps[0] * centre[x];
-		}
-		for (; j + 3 <= r; j += 4) {
-			const float t0 = taps[j], t1 = taps[j + 1], t2 = taps[j + 2], t3 = taps[j + 3];
-			const float *c = centre;
-			for (int x = 0; x < w; ++x)
-				out[x] += t0 * (c[x - j] + c[x + j]) + t1 * (c[x - j - 1] + c[x + j + 1]) +
-					  t2 * (c[x - j - 2] + c[x + j + 2]) +
-					  t3 * (c[x - j - 3] + c[x + j + 3]);
-		}
-		for (; j <= r; ++j) {
-			const float t = taps[j];
-			const float *left = centre - j, *right = centre + j;
-			for (int x = 0; x < w; ++x)
-				out[x] += t * (left[x] + right[x]);
-		}
+		blur_row(pad + r, tmp_.data() + size_t(y) * w, w, taps, r);
 	}
+	const float **line = lines_.data() + r;
 	for (int y = 0; y < h; ++y) {
-		float *__restrict out = dst + size_t(y) * w;
-		const float *centre = tmp_.data() + size_t(y) * w;
-		const auto line = [&](int d) { return tmp_.data() + size_t(reflect(y + d, h)) * w; };
-		int j = 1;
-		if (r >= 3) {
-			const float t0 = taps[0], t1 = taps[1], t2 = taps[2], t3 = taps[3];
-			const float *__restrict u1 = line(-1), *__restrict d1 = line(1);
-			const float *__restrict u2 = line(-2), *__restrict d2 = line(2);
-			const float *__restrict u3 = line(-3), *__restrict d3 = line(3);
-			for (int x = 0; x < w; ++x)
-				out[x] = t0 * centre[x] + t1 * (u1[x] + d1[x]) + t2 * (u2[x] + d2[x]) +
-					 t3 * (u3[x] + d3[x]);
-			j = 4;
-		} else {
-			for (int x = 0; x < w; ++x)
-				out[x] = taps[0] * centre[x];
-		}
-		for (; j + 3 <= r; j += 4) {
-			const float t0 = taps[j], t1 = taps[j + 1], t2 = taps[j + 2], t3 = taps[j + 3];
-			const float *__restrict u0 = line(-j), *__restrict d0 = line(j);
-			const float *__restrict u1 = line(-j - 1), *__restrict d1 = line(j + 1);
-			const float *__restrict u2 = line(-j - 2), *__restrict d2 = line(j + 2);
-			const float *__restrict u3 = line(-j - 3), *__restrict d3 = line(j + 3);
-			for (int x = 0; x < w; ++x)
-				out[x] += t0 * (u0[x] + d0[x]) + t1 * (u1[x] + d1[x]) +
-					  t2 * (u2[x] + d2[x]) + t3 * (u3[x] + d3[x]);
-		}
-		for (; j <= r; ++j) {
-			const float t = taps[j];
-			const float *__restrict up = line(-j), *__restrict down = line(j);
-			for (int x = 0; x < w; ++x)
-				out[x] += t * (up[x] + down[x]);
-		}
+		for (int j = -r; j <= r; ++j)
+			line[j] = tmp_.data() + size_t(reflect(y + j, h)) * w;
+		const size_t at = size_t(y) * w;
+		blur_column(line, dst + at, w, taps, r, src + at, dog ? dog + at : nullptr);
 	}
 }
 
@@ -303,15 +339,8 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 	for (int o = 0; o < octaves && std::min(w, h) > 2 * kBorder; ++o) {
 		for (int i = 1; i < layers_ + 3; ++i)
 			blur(gauss_[size_t(i) - 1].data(), gauss_[size_t(i)].data(), w, h,
-			     kernels_[size_t(i)]);
+			     kernels_[size_t(i)], dog_[size_t(i) - 1].data());
 		const size_t n = size_t(w) * size_t(h);
-		for (int i = 0; i < layers_ + 2; ++i) {
-			const float *a = gauss_[size_t(i)].data(),
-				    *b = gauss_[size_t(i) + 1].data();
-			float *d = dog_[size_t(i)].data();
-			for (size_t p = 0; p < n; ++p)
-				d[p] = b[p] - a[p];
-		}
 		// The next octave starts from the image of twice the base blur, every other
 		// pixel; image 0 is not read again in this one.
 		const int nw = w / 2, nh = h / 2;
@@ -333,7 +362,8 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 				// A branch-free first test against the 6 nearest neighbours, which
 				// most samples fail; the survivors are tested against all 26.
 				{
-					const float *q = cur + row, *pq = prev + row, *nq = next + row;
+					const float *q = cur + row, *pq = prev + row,
+						    *nq = next + row;
 					const size_t s = size_t(w);
 					std::uint8_t *f = flags_.data();
 					for (int c = kBorder; c < w - kBorder; ++c) {
@@ -360,12 +390,13 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 						const float *q = img + p;
 						if (v > 0 ? !(v >= q[-s - 1] && v >= q[-s + 1] &&
 							      v >= q[s - 1] && v >= q[s + 1] &&
-							      v >= q[-s] && v >= q[s] && v >= q[-1] &&
-							      v >= q[1] && v >= q[0])
+							      v >= q[-s] && v >= q[s] &&
+							      v >= q[-1] && v >= q[1] && v >= q[0])
 							  : !(v <= q[-s - 1] && v <= q[-s + 1] &&
 							      v <= q[s - 1] && v <= q[s + 1] &&
-							      v <= q[-s] && v <= q[s] && v <= q[-1] &&
-							      v <= q[1] && v <= q[0])) {
+							      v <= q[-s] && v <= q[s] &&
+							      v <= q[-1] && v <= q[1] &&
+							      v <= q[0])) {
 							extremum = false;
 							break;
 						}

@@ -82,7 +82,8 @@ private:
 		float xc, xr, xi, contrast;
 	};
 
-	void blur(const float *src, float *dst, int w, int h, const Kernel &k);
+	void blur(const float *src, float *dst, int w, int h, const Kernel &k,
+		  float *dog = nullptr);
 	bool refine(int w, int h, Peak &p) const;
 	float orientation_histogram(const float *img, int w, int h, int x, int y, int radius,
 				    float weight_sigma);
@@ -101,6 +102,7 @@ private:
 	// One octave's Gaussian and difference images, each sized for the doubled input.
 	std::vector<std::vector<float>> gauss_, dog_;
 	std::vector<float> tmp_, row_;
+	std::vector<const float *> lines_;  // a column pass's rows
 	std::vector<std::uint8_t> flags_;   // one row's candidate extrema
 	std::vector<std::uint8_t> emitted_; // refined (layer, r, c) already emitted, per octave
 
