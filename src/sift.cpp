@@ -153,9 +153,10 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 	for (auto *v : {&sx_, &sy_, &sw_, &srow_, &scol_, &sori_, &smag_})
 		v->resize(samples);
 	axis_w_.resize(size_t(radius) + 1);
+	axis_full_.resize(2 * size_t(radius) + 1);
 	sweights_.resize(8 * samples);
 	sindex_.resize(samples);
-	hist_.resize(size_t(kCells + 2) * (kCells + 2) * (kDescBins + 2));
+	hist_.resize(4 * size_t(kCells + 2) * (kCells + 2) * (kDescBins + 2));
 	ohist_.resize(kOriBins + 4);
 	orient_hist_.resize(kOriBins);
 
@@ -379,7 +380,16 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 						f[c] = std::uint8_t(high | low);
 					}
 				}
-				for (int c = kBorder; c < w - kBorder; ++c) {
+				const int end = w - kBorder;
+				for (int c = kBorder; c < end; ++c) {
+					if (c + 8 <= end) {
+						std::uint64_t eight;
+						std::memcpy(&eight, flags_.data() + c, 8);
+						if (eight == 0) {
+							c += 7;
+							continue;
+						}
+					}
 					if (!flags_[size_t(c)])
 						continue;
 					const size_t p = row + size_t(c);
@@ -568,6 +578,8 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 	// The weight of a sample at (i, j) pixels: exp(-(i^2 + j^2) / cell^2 / (d^2 / 2)).
 	for (int i = 0; i <= radius; ++i)
 		axis_w_[size_t(i)] = std::exp(float(i * i) / (cell * cell) * exp_scale);
+	for (int i = -radius; i <= radius; ++i)
+		axis_full_[size_t(i + radius)] = axis_w_[size_t(std::abs(i))];
 
 	int n = 0;
 	const float half = kCells / 2 - 0.5f;
@@ -594,21 +606,30 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 		};
 		clamp_to(cos_t, half - float(i) * sin_t);
 		clamp_to(sin_t, half + float(i) * cos_t);
-		for (int j = jl; j <= jh; ++j) {
-			const int c = px + j;
-			const float c_rot = float(j) * cos_t - float(i) * sin_t;
-			const float r_rot = float(j) * sin_t + float(i) * cos_t;
+		// Every column of the interval, in a loop that vectorises: the few outside the
+		// grid get weight 0 (and bins 0), adding exactly nothing to the histogram.
+		const int count = jh - jl + 1;
+		if (count <= 0)
+			continue;
+		const float *at = row + px;
+		const float *wj = axis_full_.data() + radius;
+		float *__restrict gx = sx_.data() + n, *__restrict gy = sy_.data() + n;
+		float *__restrict rb = srow_.data() + n, *__restrict cb = scol_.data() + n;
+		float *__restrict ww = sw_.data() + n;
+		const float ic = float(i) * cos_t, is = float(i) * sin_t;
+		for (int k = 0; k < count; ++k) {
+			const int j = jl + k;
+			const float c_rot = float(j) * cos_t - is;
+			const float r_rot = float(j) * sin_t + ic;
 			const float rbin = r_rot + half, cbin = c_rot + half;
-			if (rbin > -1 && rbin < kCells && cbin > -1 && cbin < kCells && c > 0 &&
-			    c < w - 1) {
-				sx_[size_t(n)] = row[c + 1] - row[c - 1];
-				sy_[size_t(n)] = row[c - w] - row[c + w];
-				srow_[size_t(n)] = rbin;
-				scol_[size_t(n)] = cbin;
-				sw_[size_t(n)] = wi * axis_w_[size_t(std::abs(j))];
-				++n;
-			}
+			const bool inside = rbin > -1 && rbin < kCells && cbin > -1 && cbin < kCells;
+			gx[k] = at[j + 1] - at[j - 1];
+			gy[k] = at[j - w] - at[j + w];
+			rb[k] = inside ? rbin : 0.f;
+			cb[k] = inside ? cbin : 0.f;
+			ww[k] = inside ? wi * wj[j] : 0.f;
 		}
+		n += count;
 	}
 	atan2_degrees(sy_.data(), sx_.data(), sori_.data(), n);
 	magnitudes(sy_.data(), sx_.data(), smag_.data(), n);
@@ -649,11 +670,14 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 		q[7] = v111;
 		bin_index[k] = (r0 + 1) * stride_c + (c0 + 1) * stride_o + o0;
 	}
+	// Neighbouring samples mostly land in the same bins: four histograms, taken in turn,
+	// keep each addition from waiting for the one before; summed after.
+	constexpr int length = (kCells + 2) * stride_c;
 	float *hist = hist_.data();
 	std::fill(hist_.begin(), hist_.end(), 0.f);
-	for (int k = 0; k < n; ++k) {
+	const auto add = [&](int k, float *into) {
 		const float *q = wt + 8 * k;
-		float *b = hist + bin_index[k];
+		float *b = into + bin_index[k];
 		b[0] += q[0];
 		b[1] += q[1];
 		b[stride_o] += q[2];
@@ -662,7 +686,18 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 		b[stride_c + 1] += q[5];
 		b[stride_c + stride_o] += q[6];
 		b[stride_c + stride_o + 1] += q[7];
+	};
+	int k = 0;
+	for (; k + 4 <= n; k += 4) {
+		add(k, hist);
+		add(k + 1, hist + length);
+		add(k + 2, hist + 2 * length);
+		add(k + 3, hist + 3 * length);
 	}
+	for (; k < n; ++k)
+		add(k, hist);
+	for (int i = 0; i < length; ++i)
+		hist[i] = (hist[i] + hist[i + length]) + (hist[i + 2 * length] + hist[i + 3 * length]);
 	// The orientation bins wrap around.
 	for (int i = 0; i < kCells; ++i)
 		for (int j = 0; j < kCells; ++j) {

@@ -107,7 +107,8 @@ private:
 	std::vector<std::uint8_t> emitted_; // refined (layer, r, c) already emitted, per octave
 
 	// Gradient samples of one keypoint's orientation histogram or descriptor.
-	std::vector<float> sx_, sy_, sw_, srow_, scol_, sori_, smag_, axis_w_;
+	std::vector<float> sx_, sy_, sw_, srow_, scol_, sori_, smag_, axis_w_,
+		axis_full_;
 	std::vector<float> sweights_; // 8 trilinear weights per descriptor sample
 	std::vector<int> sindex_;
 	std::vector<float> hist_, ohist_, orient_hist_;
