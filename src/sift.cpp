@@ -11,6 +11,14 @@ namespace handtrack
 namespace
 {
 
+// The vector loops are also built for AVX2 where the compiler can (picked at load time);
+// -ffp-contract=off keeps both builds' results the same, operation for operation.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define HANDTRACK_SIFT_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define HANDTRACK_SIFT_CLONES
+#endif
+
 constexpr int kBorder = 5;        // no extremum closer to an octave's edge (Lowe's code, OpenCV)
 constexpr int kMaxSteps = 5;      // sub-pixel refinement steps
 constexpr int kOriBins = 36;      // orientation histogram
@@ -64,7 +72,7 @@ void make_kernel(double sigma, std::vector<float> &taps, int &radius)
 
 // atan2(y, x) in degrees, 0..360, with Abramowitz and Stegun's 4.4.49 polynomial for atan on
 // [0, 1] (error below 1e-5 rad): branch-free, so that the loop vectorises.
-void atan2_degrees(const float *y, const float *x, float *out, int n)
+HANDTRACK_SIFT_CLONES void atan2_degrees(const float *y, const float *x, float *out, int n)
 {
 	constexpr float a1 = 0.9998660f, a3 = -0.3302995f, a5 = 0.1801410f, a7 = -0.0851330f,
 			a9 = 0.0208351f;
@@ -82,10 +90,67 @@ void atan2_degrees(const float *y, const float *x, float *out, int n)
 	}
 }
 
-void magnitudes(const float *y, const float *x, float *out, int n)
+HANDTRACK_SIFT_CLONES void magnitudes(const float *y, const float *x, float *out, int n)
 {
 	for (int i = 0; i < n; ++i)
 		out[i] = std::sqrt(x[i] * x[i] + y[i] * y[i]);
+}
+
+// The trilinear weights of descriptor samples (row and column bins, orientation in degrees,
+// magnitude, window weight) over the 8 bins around each, and the first bin's index.
+HANDTRACK_SIFT_CLONES void trilinear(const float *srow, const float *scol, const float *sori,
+				     const float *smag, const float *sw, int n, float angle,
+				     float *__restrict wt, int *__restrict bin_index)
+{
+	constexpr int stride_o = kDescBins + 2, stride_c = (kCells + 2) * stride_o;
+	const float bins_per_degree = kDescBins / 360.f;
+	for (int k = 0; k < n; ++k) {
+		float rbin = srow[k], cbin = scol[k];
+		float obin = (sori[k] - angle) * bins_per_degree;
+		const float mag = smag[k] * sw[k];
+		int r0 = int(rbin + 1) - 1, c0 = int(cbin + 1) - 1, o0 = int(obin + 16) - 16;
+		r0 -= int(float(r0) > rbin);
+		c0 -= int(float(c0) > cbin);
+		o0 -= int(float(o0) > obin);
+		rbin -= float(r0);
+		cbin -= float(c0);
+		obin -= float(o0);
+		o0 = o0 < 0 ? o0 + kDescBins : o0;
+		o0 = o0 >= kDescBins ? o0 - kDescBins : o0;
+		const float v_r1 = mag * rbin, v_r0 = mag - v_r1;
+		const float v_rc11 = v_r1 * cbin, v_rc10 = v_r1 - v_rc11;
+		const float v_rc01 = v_r0 * cbin, v_rc00 = v_r0 - v_rc01;
+		const float v111 = v_rc11 * obin, v110 = v_rc11 - v111;
+		const float v101 = v_rc10 * obin, v100 = v_rc10 - v101;
+		const float v011 = v_rc01 * obin, v010 = v_rc01 - v011;
+		const float v001 = v_rc00 * obin, v000 = v_rc00 - v001;
+		float *q = wt + 8 * k;
+		q[0] = v000;
+		q[1] = v001;
+		q[2] = v010;
+		q[3] = v011;
+		q[4] = v100;
+		q[5] = v101;
+		q[6] = v110;
+		q[7] = v111;
+		bin_index[k] = (r0 + 1) * stride_c + (c0 + 1) * stride_o + o0;
+	}
+}
+
+// A branch-free first test of a difference row against the 6 nearest neighbours, which most
+// samples fail: f[c] is 1 for columns from..to-1 that pass (above threshold and at least all
+// six, or below -threshold and at most all six).
+HANDTRACK_SIFT_CLONES void candidates(const float *q, const float *pq, const float *nq, size_t s,
+				      int from, int to, float threshold, std::uint8_t *__restrict f)
+{
+	for (int c = from; c < to; ++c) {
+		const float v = q[c];
+		const int high = (v > threshold) & (v >= q[c - 1]) & (v >= q[c + 1]) &
+				 (v >= q[c - s]) & (v >= q[c + s]) & (v >= pq[c]) & (v >= nq[c]);
+		const int low = (v < -threshold) & (v <= q[c - 1]) & (v <= q[c + 1]) &
+				(v <= q[c - s]) & (v <= q[c + s]) & (v <= pq[c]) & (v <= nq[c]);
+		f[c] = std::uint8_t(high | low);
+	}
 }
 
 // cv::SIFT's keypoint order (KeyPointsFilter::removeDuplicatedSorted).
@@ -169,13 +234,7 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 namespace
 {
 
-// The blur's row and column passes, also built for AVX2 where the compiler can (picked at
-// load time); -ffp-contract=off keeps both builds' sums the same.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define HANDTRACK_SIFT_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define HANDTRACK_SIFT_CLONES
-#endif
+// The blur's row and column passes.
 
 // out[x] = sum_j taps[|j|] centre[x + j] over -r..r (centre padded by r each side), taps
 // four at a time so that out is read and written once per four.
@@ -360,26 +419,10 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 			const float *next = dog_[size_t(layer) + 1].data();
 			for (int r = kBorder; r < h - kBorder; ++r) {
 				const size_t row = size_t(r) * w;
-				// A branch-free first test against the 6 nearest neighbours, which
+				// A first test against the 6 nearest neighbours, which
 				// most samples fail; the survivors are tested against all 26.
-				{
-					const float *q = cur + row, *pq = prev + row,
-						    *nq = next + row;
-					const size_t s = size_t(w);
-					std::uint8_t *f = flags_.data();
-					for (int c = kBorder; c < w - kBorder; ++c) {
-						const float v = q[c];
-						const int high = (v > threshold) & (v >= q[c - 1]) &
-								 (v >= q[c + 1]) & (v >= q[c - s]) &
-								 (v >= q[c + s]) & (v >= pq[c]) &
-								 (v >= nq[c]);
-						const int low = (v < -threshold) & (v <= q[c - 1]) &
-								(v <= q[c + 1]) & (v <= q[c - s]) &
-								(v <= q[c + s]) & (v <= pq[c]) &
-								(v <= nq[c]);
-						f[c] = std::uint8_t(high | low);
-					}
-				}
+				candidates(cur + row, prev + row, next + row, size_t(w), kBorder,
+					   w - kBorder, threshold, flags_.data());
 				const int end = w - kBorder;
 				for (int c = kBorder; c < end; ++c) {
 					if (c + 8 <= end) {
@@ -567,7 +610,6 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 	const int px = round_half_even(pt.x), py = round_half_even(pt.y);
 	const float rad = angle * float(CV_PI / 180);
 	float cos_t = std::cos(rad), sin_t = std::sin(rad);
-	const float bins_per_degree = kDescBins / 360.f;
 	const float exp_scale = -1.f / (kCells * kCells * 0.5f);
 	const float cell = kCellScale * scale;
 	int radius = round_half_even(cell * 1.4142135623730951f * (kCells + 1) * 0.5f);
@@ -622,7 +664,8 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 			const float c_rot = float(j) * cos_t - is;
 			const float r_rot = float(j) * sin_t + ic;
 			const float rbin = r_rot + half, cbin = c_rot + half;
-			const bool inside = rbin > -1 && rbin < kCells && cbin > -1 && cbin < kCells;
+			const bool inside =
+				rbin > -1 && rbin < kCells && cbin > -1 && cbin < kCells;
 			gx[k] = at[j + 1] - at[j - 1];
 			gy[k] = at[j - w] - at[j + w];
 			rb[k] = inside ? rbin : 0.f;
@@ -639,37 +682,8 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 	// positive values, corrected), then the scatter into the histogram.
 	float *wt = sweights_.data();
 	int *bin_index = sindex_.data();
-	for (int k = 0; k < n; ++k) {
-		float rbin = srow_[size_t(k)], cbin = scol_[size_t(k)];
-		float obin = (sori_[size_t(k)] - angle) * bins_per_degree;
-		const float mag = smag_[size_t(k)] * sw_[size_t(k)];
-		int r0 = int(rbin + 1) - 1, c0 = int(cbin + 1) - 1, o0 = int(obin + 16) - 16;
-		r0 -= int(float(r0) > rbin);
-		c0 -= int(float(c0) > cbin);
-		o0 -= int(float(o0) > obin);
-		rbin -= float(r0);
-		cbin -= float(c0);
-		obin -= float(o0);
-		o0 = o0 < 0 ? o0 + kDescBins : o0;
-		o0 = o0 >= kDescBins ? o0 - kDescBins : o0;
-		const float v_r1 = mag * rbin, v_r0 = mag - v_r1;
-		const float v_rc11 = v_r1 * cbin, v_rc10 = v_r1 - v_rc11;
-		const float v_rc01 = v_r0 * cbin, v_rc00 = v_r0 - v_rc01;
-		const float v111 = v_rc11 * obin, v110 = v_rc11 - v111;
-		const float v101 = v_rc10 * obin, v100 = v_rc10 - v101;
-		const float v011 = v_rc01 * obin, v010 = v_rc01 - v011;
-		const float v001 = v_rc00 * obin, v000 = v_rc00 - v001;
-		float *q = wt + 8 * k;
-		q[0] = v000;
-		q[1] = v001;
-		q[2] = v010;
-		q[3] = v011;
-		q[4] = v100;
-		q[5] = v101;
-		q[6] = v110;
-		q[7] = v111;
-		bin_index[k] = (r0 + 1) * stride_c + (c0 + 1) * stride_o + o0;
-	}
+	trilinear(srow_.data(), scol_.data(), sori_.data(), smag_.data(), sw_.data(), n, angle, wt,
+		  bin_index);
 	// Neighbouring samples mostly land in the same bins: four histograms, taken in turn,
 	// keep each addition from waiting for the one before; summed after.
 	constexpr int length = (kCells + 2) * stride_c;
@@ -697,7 +711,8 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 	for (; k < n; ++k)
 		add(k, hist);
 	for (int i = 0; i < length; ++i)
-		hist[i] = (hist[i] + hist[i + length]) + (hist[i + 2 * length] + hist[i + 3 * length]);
+		hist[i] = (hist[i] + hist[i + length]) +
+			  (hist[i + 2 * length] + hist[i + 3 * length]);
 	// The orientation bins wrap around.
 	for (int i = 0; i < kCells; ++i)
 		for (int j = 0; j < kCells; ++j) {
