@@ -1,7 +1,8 @@
 // The learning stage's SIFT: cv::SIFT::detectAndCompute (at one OpenCV thread, as ours runs)
 // against handtrack::Sift::detect_and_compute on the same grey hand regions
 // (tests/hand_crops.hpp: 96, 128 and 160 px squares around the labelled hands of frames 5,
-// 20 and 35 of each eval clip). Each iteration runs on every region once. Run pinned:
+// 20 and 35 of each eval clip): /0 all 43, /160 the 160 px ones. Each iteration runs on
+// every region once. Run pinned:
 // taskset -c 0,1 build/bin/handtrack_bench --benchmark_filter=sift
 #include "handtrack/sift.hpp"
 
@@ -11,20 +12,33 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/features2d.hpp>
 
+#include <algorithm>
 #include <vector>
 
 namespace
 {
 
-const std::vector<cv::Mat> &crops()
+// All regions (side 0), or those of one longer side.
+const std::vector<cv::Mat> &crops(int side)
 {
-	static const std::vector<cv::Mat> set = handtrack::test::hand_crops();
-	return set;
+	static const std::vector<cv::Mat> all = handtrack::test::hand_crops();
+	static std::vector<cv::Mat> one;
+	static int one_side = -1;
+	if (side == 0)
+		return all;
+	if (side != one_side) {
+		one.clear();
+		for (const cv::Mat &c : all)
+			if (std::max(c.cols, c.rows) == side)
+				one.push_back(c);
+		one_side = side;
+	}
+	return one;
 }
 
 void BM_sift_opencv(benchmark::State &state)
 {
-	const std::vector<cv::Mat> &set = crops();
+	const std::vector<cv::Mat> &set = crops(int(state.range(0)));
 	if (set.empty()) {
 		state.SkipWithError("no eval clips (HANDTRACK_DATA)");
 		return;
@@ -47,7 +61,7 @@ void BM_sift_opencv(benchmark::State &state)
 
 void BM_sift_ours(benchmark::State &state)
 {
-	const std::vector<cv::Mat> &set = crops();
+	const std::vector<cv::Mat> &set = crops(int(state.range(0)));
 	if (set.empty()) {
 		state.SkipWithError("no eval clips (HANDTRACK_DATA)");
 		return;
@@ -63,7 +77,7 @@ void BM_sift_ours(benchmark::State &state)
 	state.counters["keypoints/iter"] = double(found) / double(state.iterations());
 }
 
-BENCHMARK(BM_sift_opencv)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_sift_ours)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_sift_opencv)->Arg(0)->Arg(160)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_sift_ours)->Arg(0)->Arg(160)->Unit(benchmark::kMillisecond);
 
 } // namespace

@@ -63,6 +63,51 @@ Match match(const std::vector<cv::KeyPoint> &a, const cv::Mat &da,
 	return m;
 }
 
+// The thesis preset's regions (learning.max_region 0) reach the whole processing frame:
+// every eval clip's frame 5 at 320x240, which also takes the later octaves.
+TEST(Sift, MatchesOpenCvOnWholeFrames)
+{
+	std::vector<cv::Mat> frames;
+	test::for_eval_frames({5}, [&](const std::string &, int, const cv::Mat &bgr) {
+		cv::Mat grey, small;
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		cv::resize(grey, small, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
+		frames.push_back(small);
+	});
+	if (frames.empty())
+		GTEST_SKIP() << "no eval clips (HANDTRACK_DATA)";
+	OneThread one;
+	cv::Ptr<cv::SIFT> reference = cv::SIFT::create(0, 3, 0.04);
+	Sift ours(SiftParams{}, cv::Size(320, 240));
+	Match a_total, b_total;
+	long dropped = 0;
+	for (const cv::Mat &frame : frames) {
+		std::vector<cv::KeyPoint> want, got;
+		cv::Mat dw, dg;
+		reference->detectAndCompute(frame, cv::noArray(), want, dw);
+		ours.detect_and_compute(frame, got, dg);
+		dropped += ours.dropped();
+		const Match a = match(want, dw, got, dg), b = match(got, dg, want, dw);
+		a_total.matched += a.matched;
+		a_total.total += a.total;
+		a_total.descriptor_sum += a.descriptor_sum;
+		a_total.descriptor_max = std::max(a_total.descriptor_max, a.descriptor_max);
+		b_total.matched += b.matched;
+		b_total.total += b.total;
+	}
+	// Measured here: 1746 of 1746 both ways, descriptor distance mean 0.19 and max 19.4.
+	EXPECT_GE(a_total.matched, 0.995 * a_total.total);
+	EXPECT_GE(b_total.matched, 0.995 * b_total.total);
+	EXPECT_LT(a_total.descriptor_sum / std::max(1, a_total.matched), 1.0);
+	EXPECT_LT(a_total.descriptor_max, 0.05 * 512);
+	EXPECT_EQ(dropped, 0);
+	std::cout << frames.size() << " frames: " << a_total.matched << " of " << a_total.total
+		  << " OpenCV keypoints matched, " << b_total.matched << " of " << b_total.total
+		  << " of ours; descriptor distance mean "
+		  << a_total.descriptor_sum / std::max(1, a_total.matched) << " max "
+		  << a_total.descriptor_max << "\n";
+}
+
 TEST(Sift, MatchesOpenCvOnHandRegions)
 {
 	const std::vector<cv::Mat> crops = test::hand_crops();
@@ -72,7 +117,7 @@ TEST(Sift, MatchesOpenCvOnHandRegions)
 	cv::Ptr<cv::SIFT> reference = cv::SIFT::create(0, 3, 0.04);
 	Sift ours(SiftParams{}, cv::Size(160, 160));
 	Match theirs_in_ours, ours_in_theirs;
-	int most = 0;
+	int most = 0, in_order = 0;
 	long dropped = 0;
 	double worst_area = 0;
 	for (const cv::Mat &crop : crops) {
@@ -86,6 +131,11 @@ TEST(Sift, MatchesOpenCvOnHandRegions)
 		dropped += ours.dropped();
 		worst_area = std::max(worst_area, double(got.size()) / crop.total());
 		const Match a = match(want, dw, got, dg), b = match(got, dg, want, dw);
+		bool same_order = want.size() == got.size();
+		for (size_t i = 0; same_order && i < want.size(); ++i)
+			same_order = cv::norm(want[i].pt - got[i].pt) < 0.01 &&
+				     angle_difference(want[i].angle, got[i].angle) < 1;
+		in_order += same_order;
 		theirs_in_ours.matched += a.matched;
 		theirs_in_ours.total += a.total;
 		theirs_in_ours.descriptor_sum += a.descriptor_sum;
@@ -95,19 +145,23 @@ TEST(Sift, MatchesOpenCvOnHandRegions)
 		ours_in_theirs.total += b.total;
 	}
 	// Measured here: 2270 of 2271 and 2270 of 2270 matched, descriptor distance mean 0.22
-	// and max 13.5 (of a norm of 512), at most 239 keypoints (0.0093 a pixel).
+	// and max 13.5 (of a norm of 512), at most 239 keypoints (0.0093 a pixel), 42 of the
+	// 43 crops' keypoint lists in the same order (the other misses one keypoint). Angles
+	// differ by up to about 1 degree: cv::SIFT's gradient angles come from
+	// cv::fastAtan2 (about 0.3 degrees off), which moves samples across histogram bins.
 	EXPECT_GE(theirs_in_ours.matched, 0.995 * theirs_in_ours.total);
 	EXPECT_GE(ours_in_theirs.matched, 0.995 * ours_in_theirs.total);
 	EXPECT_LT(theirs_in_ours.descriptor_sum / std::max(1, theirs_in_ours.matched), 1.0);
 	EXPECT_LT(theirs_in_ours.descriptor_max, 0.05 * 512);
 	EXPECT_LT(worst_area, 0.02);
 	EXPECT_EQ(dropped, 0);
+	EXPECT_GE(in_order, int(crops.size()) - 2);
 	std::cout << crops.size() << " crops: " << theirs_in_ours.matched << " of "
 		  << theirs_in_ours.total << " OpenCV keypoints matched, " << ours_in_theirs.matched
 		  << " of " << ours_in_theirs.total << " of ours; descriptor distance mean "
 		  << theirs_in_ours.descriptor_sum / std::max(1, theirs_in_ours.matched) << " max "
 		  << theirs_in_ours.descriptor_max << "; most keypoints " << most << ", per pixel "
-		  << worst_area << "\n";
+		  << worst_area << "; " << in_order << " crops in OpenCV's order throughout\n";
 }
 
 } // namespace

@@ -16,17 +16,24 @@
 // them (pt and size in the input's pixels, octave packed with the layer and its offset) and
 // in its order (x, then y, then larger size first).
 //
-// Not bit-exact with cv::SIFT (its float filters round differently per instruction set):
-// tests/sift_test.cpp matches the two on real hand regions. Differences: the Gaussian
-// weights are products of per-axis exponentials, angles come from a polynomial arctangent
-// (error below 0.001 degrees); when more than max_features keypoints are kept, the
-// strongest are returned in the sorted order (cv::SIFT leaves them in nth_element's).
+// Not bit-exact with cv::SIFT (its float filters round differently per instruction set, and
+// its gradient angles come from cv::fastAtan2, about 0.3 degrees off, where these use a
+// polynomial within 0.001 degrees: peak angles differ by up to about a degree). On the eval
+// clips' hand regions and whole frames, 99.9 % of the keypoints match both ways within
+// 0.5 px, 5 % in size and 5 degrees, with descriptors 0.2 apart on average (of 512), in the
+// same order (tests/sift_test.cpp). The Gaussian windows are products of per-axis
+// exponentials. With max_features, the strongest are returned in the sorted order (cv::SIFT
+// leaves them in nth_element's).
 //
 // Input: a grey CV_8UC1 image (a view into a larger Mat works) no larger than max_image.
 // Output: keypoints, and descriptors as rows of a buffer the object owns (the next call
-// overwrites them). State: the pyramid of one octave at a time, the keypoint and descriptor
-// buffers. Cost: about that of cv::SIFT at one thread (bench/sift_bench.cpp), most of it
-// the Gaussian blurs of the doubled octave. One object is not safe to use from two threads.
+// overwrites them). State: one octave's Gaussian and difference images at a time (the
+// doubled first octave's size: 2 max_image, 12 float planes with 3 layers, 4.9 MB for
+// 160x160), the keypoint and descriptor buffers (capacity() rows). Cost: 3.4 ms for a
+// 160x160 region here, 0.87 of cv::SIFT's at one thread (bench/sift_bench.cpp), half of it
+// the Gaussian blurs of the doubled octave, a quarter the descriptors. Single-threaded and
+// deterministic: the AVX2 builds of its loops give the same results as the plain ones. One
+// object is not safe to use from two threads.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -66,10 +73,10 @@ public:
 	// Keypoints the last call found beyond the capacity (it kept the strongest).
 	long dropped() const { return dropped_; }
 
-	// The default capacity: one keypoint per 16 pixels of the image plus 256. Real hand
-	// regions give far fewer (tests/sift_test.cpp: at most about one per 100 pixels);
-	// the bound is the number of 3x3 extrema the doubled first octave could hold at worst
-	// on a texture of period 4 px, per layer, halved by the contrast and edge tests.
+	// The default capacity: one keypoint per 16 pixels of max_image, plus 256 (1856 for
+	// 160x160). Not a hard bound (nothing caps the extrema of an adversarial image), but
+	// 6 times what real hand regions give (tests/sift_test.cpp: at most 0.0093 a pixel)
+	// and 3 times smoothed noise's (549 for 160x160 at sigma 2).
 	static int default_capacity(cv::Size max_image);
 
 private:
@@ -107,8 +114,7 @@ private:
 	std::vector<std::uint8_t> emitted_; // refined (layer, r, c) already emitted, per octave
 
 	// Gradient samples of one keypoint's orientation histogram or descriptor.
-	std::vector<float> sx_, sy_, sw_, srow_, scol_, sori_, smag_, axis_w_,
-		axis_full_;
+	std::vector<float> sx_, sy_, sw_, srow_, scol_, sori_, smag_, axis_w_, axis_full_;
 	std::vector<float> sweights_; // 8 trilinear weights per descriptor sample
 	std::vector<int> sindex_;
 	std::vector<float> hist_, ohist_, orient_hist_;
