@@ -153,6 +153,29 @@ HANDTRACK_SIFT_CLONES void candidates(const float *q, const float *pq, const flo
 	}
 }
 
+// One row of descriptor samples, columns jl..jl+count-1 about the keypoint's (at): gradient,
+// rotated bin coordinates and window weight; those outside the grid weigh 0 (bins 0).
+HANDTRACK_SIFT_CLONES void descriptor_row(const float *at, int w, int jl, int count, float ic,
+					  float is, float cos_t, float sin_t, float wi,
+					  const float *wj, float *__restrict gx,
+					  float *__restrict gy, float *__restrict rb,
+					  float *__restrict cb, float *__restrict ww)
+{
+	constexpr float half = kCells / 2 - 0.5f;
+	for (int k = 0; k < count; ++k) {
+		const int j = jl + k;
+		const float c_rot = float(j) * cos_t - is;
+		const float r_rot = float(j) * sin_t + ic;
+		const float rbin = r_rot + half, cbin = c_rot + half;
+		const bool inside = (rbin > -1) & (rbin < kCells) & (cbin > -1) & (cbin < kCells);
+		gx[k] = at[j + 1] - at[j - 1];
+		gy[k] = at[j - w] - at[j + w];
+		rb[k] = inside ? rbin : 0.f;
+		cb[k] = inside ? cbin : 0.f;
+		ww[k] = inside ? wi * wj[j] : 0.f;
+	}
+}
+
 // cv::SIFT's keypoint order (KeyPointsFilter::removeDuplicatedSorted).
 bool opencv_order(const cv::KeyPoint &a, const cv::KeyPoint &b)
 {
@@ -653,25 +676,9 @@ void Sift::descriptor(const float *img, int w, int h, cv::Point2f pt, float angl
 		const int count = jh - jl + 1;
 		if (count <= 0)
 			continue;
-		const float *at = row + px;
-		const float *wj = axis_full_.data() + radius;
-		float *__restrict gx = sx_.data() + n, *__restrict gy = sy_.data() + n;
-		float *__restrict rb = srow_.data() + n, *__restrict cb = scol_.data() + n;
-		float *__restrict ww = sw_.data() + n;
-		const float ic = float(i) * cos_t, is = float(i) * sin_t;
-		for (int k = 0; k < count; ++k) {
-			const int j = jl + k;
-			const float c_rot = float(j) * cos_t - is;
-			const float r_rot = float(j) * sin_t + ic;
-			const float rbin = r_rot + half, cbin = c_rot + half;
-			const bool inside =
-				rbin > -1 && rbin < kCells && cbin > -1 && cbin < kCells;
-			gx[k] = at[j + 1] - at[j - 1];
-			gy[k] = at[j - w] - at[j + w];
-			rb[k] = inside ? rbin : 0.f;
-			cb[k] = inside ? cbin : 0.f;
-			ww[k] = inside ? wi * wj[j] : 0.f;
-		}
+		descriptor_row(row + px, w, jl, count, float(i) * cos_t, float(i) * sin_t, cos_t,
+			       sin_t, wi, axis_full_.data() + radius, sx_.data() + n,
+			       sy_.data() + n, srow_.data() + n, scol_.data() + n, sw_.data() + n);
 		n += count;
 	}
 	atan2_degrees(sy_.data(), sx_.data(), sori_.data(), n);
