@@ -224,7 +224,7 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 	const size_t w = size_t(max_image_.width) * 2, h = size_t(max_image_.height) * 2;
 	gauss_.assign(size_t(layers_) + 3, std::vector<float>(w * h));
 	dog_.assign(size_t(layers_) + 2, std::vector<float>(w * h));
-	tmp_.resize(w * h);
+	tmp_.resize(std::max(w * h, (2 * size_t(max_radius) + 1) * w)); // also the blur's ring
 	row_.resize(w + 2 * size_t(max_radius));
 	lines_.resize(2 * size_t(max_radius) + 1);
 	emitted_.resize(w * h * size_t(layers_));
@@ -337,26 +337,31 @@ HANDTRACK_SIFT_CLONES void blur_column(const float *const *line, float *__restri
 
 } // namespace
 
-// Separable Gaussian, reflect-101 borders; dst may be src when dog is null. With dog, also
-// dog = dst - src.
+// Separable Gaussian, reflect-101 borders; dst may be src when dog is null (a source row
+// is read before the output row over it is written). With dog, also dog = dst - src.
 void Sift::blur(const float *src, float *dst, int w, int h, const Kernel &k, float *dog)
 {
 	const int r = k.radius;
 	const float *taps = k.taps.data();
 	float *pad = row_.data();
-	for (int y = 0; y < h; ++y) {
-		const float *in = src + size_t(y) * w;
-		std::memcpy(pad + r, in, sizeof(float) * size_t(w));
-		for (int i = 1; i <= r; ++i) {
-			pad[r - i] = in[reflect(-i, w)];
-			pad[r + w - 1 + i] = in[reflect(w - 1 + i, w)];
-		}
-		blur_row(pad + r, tmp_.data() + size_t(y) * w, w, taps, r);
-	}
+	// The row pass's output lives in a ring of 2r + 1 rows, which stays in cache: output
+	// row y reads rows y - r..y + r reflected, all within [max(0, y - r), min(h - 1, y + r)],
+	// so source row sr can use slot sr mod 2r + 1.
+	const int slots = 2 * r + 1;
+	int done = 0; // source rows through the row pass
 	const float **line = lines_.data() + r;
 	for (int y = 0; y < h; ++y) {
+		for (; done <= std::min(h - 1, y + r); ++done) {
+			const float *in = src + size_t(done) * w;
+			std::memcpy(pad + r, in, sizeof(float) * size_t(w));
+			for (int i = 1; i <= r; ++i) {
+				pad[r - i] = in[reflect(-i, w)];
+				pad[r + w - 1 + i] = in[reflect(w - 1 + i, w)];
+			}
+			blur_row(pad + r, tmp_.data() + size_t(done % slots) * w, w, taps, r);
+		}
 		for (int j = -r; j <= r; ++j)
-			line[j] = tmp_.data() + size_t(reflect(y + j, h)) * w;
+			line[j] = tmp_.data() + size_t(reflect(y + j, h) % slots) * w;
 		const size_t at = size_t(y) * w;
 		blur_column(line, dst + at, w, taps, r, src + at, dog ? dog + at : nullptr);
 	}

@@ -318,3 +318,37 @@ TEST(Sift, KeepsTheStrongestOverCapacityAndMaxFeatures)
 }
 
 } // namespace
+
+namespace
+{
+
+// Images too small for an extremum 5 px from the edge of the doubled octave, thin ones, and
+// an object sized for tiny images (its blur ring is taller than its planes).
+TEST(Sift, SmallAndThinImages)
+{
+	Sift large(SiftParams{}, cv::Size(200, 200));
+	Sift tiny(SiftParams{}, cv::Size(8, 8));
+	std::vector<cv::KeyPoint> kps;
+	cv::Mat d;
+	for (const cv::Size size :
+	     {cv::Size(1, 1), cv::Size(3, 7), cv::Size(5, 5), cv::Size(8, 8)}) {
+		const cv::Mat img = blobs(size, {{1.0, 100, size.width / 2.0, size.height / 2.0}});
+		EXPECT_EQ(large.detect_and_compute(img, kps, d), 0) << size;
+		EXPECT_EQ(tiny.detect_and_compute(img, kps, d), 0) << size;
+		EXPECT_EQ(d.rows, 0);
+	}
+	EXPECT_EQ(large.detect_and_compute(cv::Mat(), kps, d), 0);
+	EXPECT_EQ(tiny.detect_and_compute(cv::Mat(3, 3, CV_8UC3), kps, d), -1);
+	// A strip 6 px high, 200 wide: blobs along it still give keypoints (the doubled octave
+	// is 12 high, enough for the 5 px border), each matched by cv::SIFT's.
+	const cv::Mat strip = blobs({200, 6}, {{1.2, 150, 50.3, 2.6}, {1.0, -80, 120.6, 3.1}});
+	std::vector<cv::KeyPoint> want;
+	cv::Mat dw;
+	cv::SIFT::create(0, 3, 0.04)->detectAndCompute(strip, cv::noArray(), want, dw);
+	const int n = large.detect_and_compute(strip, kps, d);
+	EXPECT_GE(n, 1);
+	EXPECT_EQ(n, int(want.size()));
+	EXPECT_EQ(match(want, dw, kps, d).matched, int(want.size()));
+}
+
+} // namespace
