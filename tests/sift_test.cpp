@@ -33,6 +33,8 @@ double angle_difference(double a, double b)
 
 struct Match {
 	int matched = 0, total = 0;
+	int same_octave = 0;       // of the matched: octave and layer as cv::SIFT packs them
+	double response_error = 0; // the largest relative difference in response
 	double descriptor_sum = 0, descriptor_max = 0;
 };
 
@@ -45,17 +47,25 @@ Match match(const std::vector<cv::KeyPoint> &a, const cv::Mat &da,
 	m.total = int(a.size());
 	for (size_t i = 0; i < a.size(); ++i) {
 		double best = -1;
+		size_t with = 0;
 		for (size_t j = 0; j < b.size(); ++j) {
 			if (cv::norm(a[i].pt - b[j].pt) > 0.5 ||
 			    std::fabs(a[i].size - b[j].size) > 0.05 * a[i].size ||
 			    angle_difference(a[i].angle, b[j].angle) > 5)
 				continue;
 			const double d = cv::norm(da.row(int(i)), db.row(int(j)), cv::NORM_L2);
-			if (best < 0 || d < best)
+			if (best < 0 || d < best) {
 				best = d;
+				with = j;
+			}
 		}
 		if (best >= 0) {
 			++m.matched;
+			m.same_octave += (a[i].octave & 0xffff) == (b[with].octave & 0xffff);
+			m.response_error =
+				std::max(m.response_error,
+					 double(std::fabs(a[i].response - b[with].response)) /
+						 a[i].response);
 			m.descriptor_sum += best;
 			m.descriptor_max = std::max(m.descriptor_max, best);
 		}
@@ -92,6 +102,8 @@ TEST(Sift, MatchesOpenCvOnWholeFrames)
 		a_total.total += a.total;
 		a_total.descriptor_sum += a.descriptor_sum;
 		a_total.descriptor_max = std::max(a_total.descriptor_max, a.descriptor_max);
+		a_total.same_octave += a.same_octave;
+		a_total.response_error = std::max(a_total.response_error, a.response_error);
 		b_total.matched += b.matched;
 		b_total.total += b.total;
 	}
@@ -101,11 +113,14 @@ TEST(Sift, MatchesOpenCvOnWholeFrames)
 	EXPECT_LT(a_total.descriptor_sum / std::max(1, a_total.matched), 1.0);
 	EXPECT_LT(a_total.descriptor_max, 0.05 * 512);
 	EXPECT_EQ(dropped, 0);
+	EXPECT_EQ(a_total.same_octave, a_total.matched);
+	EXPECT_LT(a_total.response_error, 1e-4);
 	std::cout << frames.size() << " frames: " << a_total.matched << " of " << a_total.total
 		  << " OpenCV keypoints matched, " << b_total.matched << " of " << b_total.total
 		  << " of ours; descriptor distance mean "
 		  << a_total.descriptor_sum / std::max(1, a_total.matched) << " max "
-		  << a_total.descriptor_max << "\n";
+		  << a_total.descriptor_max << "; same octave and layer " << a_total.same_octave
+		  << ", response within " << a_total.response_error << "\n";
 }
 
 TEST(Sift, MatchesOpenCvOnHandRegions)
@@ -141,6 +156,9 @@ TEST(Sift, MatchesOpenCvOnHandRegions)
 		theirs_in_ours.descriptor_sum += a.descriptor_sum;
 		theirs_in_ours.descriptor_max =
 			std::max(theirs_in_ours.descriptor_max, a.descriptor_max);
+		theirs_in_ours.same_octave += a.same_octave;
+		theirs_in_ours.response_error =
+			std::max(theirs_in_ours.response_error, a.response_error);
 		ours_in_theirs.matched += b.matched;
 		ours_in_theirs.total += b.total;
 	}
@@ -156,12 +174,17 @@ TEST(Sift, MatchesOpenCvOnHandRegions)
 	EXPECT_LT(worst_area, 0.02);
 	EXPECT_EQ(dropped, 0);
 	EXPECT_GE(in_order, int(crops.size()) - 2);
+	// Octave and layer as cv::SIFT packs them, response within 1.3e-5 of its (relative).
+	EXPECT_EQ(theirs_in_ours.same_octave, theirs_in_ours.matched);
+	EXPECT_LT(theirs_in_ours.response_error, 1e-4);
 	std::cout << crops.size() << " crops: " << theirs_in_ours.matched << " of "
 		  << theirs_in_ours.total << " OpenCV keypoints matched, " << ours_in_theirs.matched
 		  << " of " << ours_in_theirs.total << " of ours; descriptor distance mean "
 		  << theirs_in_ours.descriptor_sum / std::max(1, theirs_in_ours.matched) << " max "
 		  << theirs_in_ours.descriptor_max << "; most keypoints " << most << ", per pixel "
-		  << worst_area << "; " << in_order << " crops in OpenCV's order throughout\n";
+		  << worst_area << "; same octave and layer " << theirs_in_ours.same_octave
+		  << ", response within " << theirs_in_ours.response_error << "; " << in_order
+		  << " crops in OpenCV's order throughout\n";
 }
 
 } // namespace
