@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 
 namespace handtrack
@@ -140,8 +141,9 @@ HANDTRACK_SIFT_CLONES void trilinear(const float *srow, const float *scol, const
 // A branch-free first test of a difference row against the 6 nearest neighbours, which most
 // samples fail: f[c] is 1 for columns from..to-1 that pass (above threshold and at least all
 // six, or below -threshold and at most all six).
-HANDTRACK_SIFT_CLONES void candidates(const float *q, const float *pq, const float *nq, size_t s,
-				      int from, int to, float threshold, std::uint8_t *__restrict f)
+HANDTRACK_SIFT_CLONES void candidates(const float *q, const float *pq, const float *nq,
+				      std::ptrdiff_t s, int from, int to, float threshold,
+				      std::uint8_t *__restrict f)
 {
 	for (int c = from; c < to; ++c) {
 		const float v = q[c];
@@ -249,7 +251,6 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 	orient_hist_.resize(kOriBins);
 
 	descriptors_.create(capacity_, kDescLength, CV_32F);
-	order_.reserve(size_t(capacity_));
 	visited_.resize(size_t(capacity_));
 	row_tmp_.resize(kDescLength);
 }
@@ -449,7 +450,7 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 				const size_t row = size_t(r) * w;
 				// A first test against the 6 nearest neighbours, which
 				// most samples fail; the survivors are tested against all 26.
-				candidates(cur + row, prev + row, next + row, size_t(w), kBorder,
+				candidates(cur + row, prev + row, next + row, w, kBorder,
 					   w - kBorder, threshold, flags_.data());
 				const int end = w - kBorder;
 				for (int c = kBorder; c < end; ++c) {
@@ -465,7 +466,7 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 						continue;
 					const size_t p = row + size_t(c);
 					const float v = cur[p];
-					const size_t s = size_t(w);
+					const std::ptrdiff_t s = w;
 					bool extremum = true;
 					for (const float *img : {prev, cur, next}) {
 						const float *q = img + p;
@@ -505,7 +506,7 @@ bool Sift::refine(int w, int h, Peak &p) const
 	constexpr float img_scale = 1.f / 255;
 	constexpr float d1 = img_scale * 0.5f, d2 = img_scale, dc = img_scale * 0.25f;
 	const int L = layers_;
-	const size_t s = size_t(w);
+	const std::ptrdiff_t s = w;
 	float xc = 0, xr = 0, xi = 0;
 	int step = 0;
 	for (; step < kMaxSteps; ++step) {

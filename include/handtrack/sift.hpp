@@ -121,7 +121,6 @@ private:
 
 	std::vector<cv::KeyPoint> *out_ = nullptr;
 	cv::Mat descriptors_; // capacity x 128 CV_32F
-	std::vector<int> order_;
 	std::vector<std::uint8_t> visited_;
 	std::vector<float> row_tmp_;
 	int weakest_ = -1;
