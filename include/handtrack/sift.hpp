@@ -20,8 +20,9 @@
 // its gradient angles come from cv::fastAtan2, about 0.3 degrees off, where these use a
 // polynomial within 0.001 degrees: peak angles differ by up to about a degree). On the eval
 // clips' hand regions and whole frames, 99.9 % of the keypoints match both ways within
-// 0.5 px, 5 % in size and 5 degrees, with descriptors 0.2 apart on average (of 512), in the
-// same order (tests/sift_test.cpp). The Gaussian windows are products of per-axis
+// 0.5 px, 5 % in size and 5 degrees, with the same octave and layer, responses within
+// 1e-4, descriptors 0.2 apart on average (of a norm of 512), and 42 of 43 regions' lists in
+// the same order (tests/sift_test.cpp). The Gaussian windows are products of per-axis
 // exponentials. With max_features, the strongest are returned in the sorted order (cv::SIFT
 // leaves them in nth_element's).
 //
@@ -29,8 +30,8 @@
 // Output: keypoints, and descriptors as rows of a buffer the object owns (the next call
 // overwrites them). State: one octave's Gaussian and difference images at a time (the
 // doubled first octave's size: 2 max_image, 12 float planes with 3 layers, 4.9 MB for
-// 160x160), the keypoint and descriptor buffers (capacity() rows). Cost: 3.4 ms for a
-// 160x160 region here, 0.87 of cv::SIFT's at one thread (bench/sift_bench.cpp), half of it
+// 160x160), the keypoint and descriptor buffers (capacity() rows, 0.95 MB by default). Cost: 3.4 ms
+// for a 160x160 region here, 0.87 of cv::SIFT's at one thread (bench/sift_bench.cpp), half of it
 // the Gaussian blurs of the doubled octave, a quarter the descriptors. Single-threaded and
 // deterministic: the AVX2 builds of its loops give the same results as the plain ones. One
 // object is not safe to use from two threads.
