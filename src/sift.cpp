@@ -180,6 +180,19 @@ HANDTRACK_SIFT_CLONES void descriptor_row(const float *at, int w, int jl, int co
 	}
 }
 
+// One row of orientation samples, columns jl..jl+count-1 about the keypoint's (at).
+HANDTRACK_SIFT_CLONES void orientation_row(const float *at, int w, int jl, int count, float wi,
+					   const float *wj, float *__restrict gx,
+					   float *__restrict gy, float *__restrict ww)
+{
+	for (int k = 0; k < count; ++k) {
+		const int j = jl + k;
+		gx[k] = at[j + 1] - at[j - 1];
+		gy[k] = at[j - w] - at[j + w];
+		ww[k] = wi * wj[j];
+	}
+}
+
 // cv::SIFT's keypoint order (KeyPointsFilter::removeDuplicatedSorted).
 bool opencv_order(const cv::KeyPoint &a, const cv::KeyPoint &b)
 {
@@ -593,22 +606,20 @@ float Sift::orientation_histogram(const float *img, int w, int h, int x, int y, 
 	const float scale = -1.f / (2.f * weight_sigma * weight_sigma);
 	for (int i = 0; i <= radius; ++i)
 		axis_w_[size_t(i)] = std::exp(float(i * i) * scale);
+	for (int i = -radius; i <= radius; ++i)
+		axis_full_[size_t(i + radius)] = axis_w_[size_t(std::abs(i))];
 	int n = 0;
 	for (int i = -radius; i <= radius; ++i) {
 		const int yy = y + i;
 		if (yy <= 0 || yy >= h - 1)
 			continue;
-		const float *row = img + size_t(yy) * w;
-		const float wi = axis_w_[size_t(std::abs(i))];
-		for (int j = -radius; j <= radius; ++j) {
-			const int xx = x + j;
-			if (xx <= 0 || xx >= w - 1)
-				continue;
-			sx_[size_t(n)] = row[xx + 1] - row[xx - 1];
-			sy_[size_t(n)] = row[xx - w] - row[xx + w];
-			sw_[size_t(n)] = wi * axis_w_[size_t(std::abs(j))];
-			++n;
-		}
+		const int jl = std::max(-radius, 1 - x), jh = std::min(radius, w - 2 - x);
+		if (jh < jl)
+			continue;
+		orientation_row(img + size_t(yy) * w + x, w, jl, jh - jl + 1,
+				axis_w_[size_t(std::abs(i))], axis_full_.data() + radius,
+				sx_.data() + n, sy_.data() + n, sw_.data() + n);
+		n += jh - jl + 1;
 	}
 	atan2_degrees(sy_.data(), sx_.data(), sori_.data(), n);
 	magnitudes(sy_.data(), sx_.data(), smag_.data(), n);

@@ -30,11 +30,11 @@
 // Output: keypoints, and descriptors as rows of a buffer the object owns (the next call
 // overwrites them). State: one octave's Gaussian and difference images at a time (the
 // doubled first octave's size: 2 max_image, 12 float planes with 3 layers, 4.9 MB for
-// 160x160), the keypoint and descriptor buffers (capacity() rows, 0.95 MB by default). Cost: 3.4 ms
-// for a 160x160 region here, 0.87 of cv::SIFT's at one thread (bench/sift_bench.cpp), half of it
-// the Gaussian blurs of the doubled octave, a quarter the descriptors. Single-threaded and
-// deterministic: the AVX2 builds of its loops give the same results as the plain ones. One
-// object is not safe to use from two threads.
+// 160x160), the keypoint and descriptor buffers (capacity() rows, 0.95 MB by default).
+// Cost: 3.4 ms for a 160x160 region here, 0.76 to 0.87 of cv::SIFT's at one thread
+// (bench/sift_bench.cpp, docs/results/performance.md): a third the Gaussian blurs, a
+// quarter the descriptors. Single-threaded and deterministic: the AVX2 builds of its loops
+// give the same results as the plain ones. One object is not safe to use from two threads.
 #pragma once
 
 #include <opencv2/core.hpp>
