@@ -83,6 +83,11 @@ target_compile_definitions(handtrack PUBLIC HANDTRACK_VERSION="${PROJECT_VERSION
 # from sqrt (its argument is positive), which would keep its row loops from vectorising.
 set_source_files_properties(src/haar_cascade.cpp PROPERTIES COMPILE_OPTIONS
 	"-ffp-contract=off;-fno-math-errno")
+# SIFT: no errno from sqrt and no trapping float operations, so that its gradient loops
+# vectorise (neither changes a result); one rounding per operation on every target, so that
+# its keypoints do not depend on the instruction set.
+set_source_files_properties(src/sift.cpp PROPERTIES COMPILE_OPTIONS
+	"-ffp-contract=off;-fno-math-errno;-fno-trapping-math")
 
 # LBP kernels: one generic source (src/simd/lbp_kernel.hpp) compiled once per
 # instruction set; src/lbp.cpp picks one at run time.
@@ -263,6 +268,16 @@ if(NOT HANDTRACK_SANITIZE)
 				--modes T,DT --kernels fast
 				--require-zero resize,colour,face,skin,background,clusters,hands)
 	endif()
+	if(HANDTRACK_TESTS)
+		# Sift allocates nothing after construction (tests/sift_allocations.cpp): counted
+		# by the same replacement malloc, so in a program of its own.
+		add_executable(handtrack_sift_alloc_test tests/sift_allocations.cpp
+			bench/heap_counter.cpp)
+		target_include_directories(handtrack_sift_alloc_test PRIVATE bench)
+		target_link_libraries(handtrack_sift_alloc_test PRIVATE handtrack GTest::gtest
+			GTest::gtest_main)
+		gtest_discover_tests(handtrack_sift_alloc_test DISCOVERY_TIMEOUT 60)
+	endif()
 	add_library(handtrack_heap_counter SHARED bench/heap_counter.cpp)
 	foreach(tool load soak)
 		add_executable(handtrack_${tool} bench/daemon_${tool}.cpp)
@@ -282,7 +297,7 @@ if(benchmark_FOUND)
 	target_include_directories(handtrack_bench PRIVATE tests)
 	target_compile_definitions(handtrack_bench PRIVATE HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 	target_sources(handtrack_bench PRIVATE bench/colour_bench.cpp bench/morphology_bench.cpp
-		bench/template_match_bench.cpp bench/cascade_bench.cpp)
+		bench/template_match_bench.cpp bench/cascade_bench.cpp bench/sift_bench.cpp)
 endif()
 
 # Installation: the daemon and the tool, and what they load at run time beside them
