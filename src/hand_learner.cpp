@@ -19,6 +19,27 @@ HandLearner::HandLearner(const LearningConfig &config, Kernels kernels)
 				 config.rebuild_fraction, kernels)},
       sift_(cv::SIFT::create(config.sift_features, 3, config.sift_contrast))
 {
+	if (kernels != Kernels::Fast || config.max_region <= 0)
+		return;
+	SiftParams p;
+	p.max_features = config.sift_features;
+	p.contrast_threshold = config.sift_contrast;
+	own_sift_ = std::make_unique<Sift>(p, cv::Size(config.max_region, config.max_region));
+	// Everything a frame fills, at its largest: the regions a frame can ask about (each
+	// hand's own and its candidates'), their keypoints, the lookups' answers.
+	const size_t cap = size_t(own_sift_->capacity());
+	regions_.resize(size_t(2 * config.max_candidates + 2));
+	for (Features &f : regions_) {
+		f.at.reserve(cap);
+		f.storage.create(int(cap), FeatureDatabase::kDescriptorSize, CV_32F);
+	}
+	keypoints_.reserve(cap);
+	matches_.reserve(cap);
+	keep_.reserve(cap);
+	drop_.reserve(cap);
+	candidate_matches_.resize(size_t(config.max_candidates));
+	for (std::vector<FeatureMatch> &m : candidate_matches_)
+		m.reserve(cap);
 }
 
 void HandLearner::reset()
@@ -107,11 +128,25 @@ const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const 
 		image = &crop_scaled_;
 	}
 	keypoints_.clear();
-	if (image->cols >= 8 && image->rows >= 8) {
-		sift_->detectAndCompute(*image, cv::noArray(), keypoints_, f.descriptors);
+	if (image->cols < 8 || image->rows < 8) {
+		f.descriptors.release();
+	} else if (own_sift_) {
+		cv::Mat found;
+		const int n = own_sift_->detect_and_compute(*image, keypoints_, found);
+		// The next call overwrites Sift's rows: this region's are kept with it.
+		if (f.storage.empty())
+			f.storage.create(own_sift_->capacity(), FeatureDatabase::kDescriptorSize,
+					 CV_32F);
+		if (n > 0) {
+			f.descriptors = f.storage.rowRange(0, n);
+			found.copyTo(f.descriptors);
+		} else {
+			f.descriptors.release();
+		}
 		++sift_runs_;
 	} else {
-		f.descriptors.release();
+		sift_->detectAndCompute(*image, cv::noArray(), keypoints_, f.descriptors);
+		++sift_runs_;
 	}
 	for (const cv::KeyPoint &k : keypoints_) {
 		const double x = (src.x + k.pt.x * shrink) * to_processing;

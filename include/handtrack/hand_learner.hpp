@@ -13,6 +13,7 @@
 #include "handtrack/config.hpp"
 #include "handtrack/downscale.hpp"
 #include "handtrack/feature_database.hpp"
+#include "handtrack/sift.hpp"
 #include "handtrack/types.hpp"
 
 #include <opencv2/core.hpp>
@@ -20,6 +21,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace handtrack
@@ -28,8 +30,10 @@ namespace handtrack
 class HandLearner
 {
 public:
-	// kernels: Fast searches exact databases with handtrack's loop; Reference with
-	// cv::batchDistance.
+	// kernels: Fast searches exact databases with handtrack's loop, and, when regions are
+	// bounded (config.max_region > 0), extracts with handtrack's Sift, sized for that bound
+	// at construction, so a frame allocates nothing; Reference uses cv::batchDistance and
+	// cv::SIFT.
 	explicit HandLearner(const LearningConfig &config, Kernels kernels = Kernels::Reference);
 
 	// The frame the following calls read. grey: at processing size. source:
@@ -70,7 +74,8 @@ private:
 		int label = 0;
 		cv::Rect box;
 		std::vector<cv::Point> at; // keypoints, processing pixels
-		cv::Mat descriptors;       // one row per keypoint
+		cv::Mat descriptors;       // one row per keypoint (with Sift, rows of storage)
+		cv::Mat storage;           // Sift's capacity of rows, allocated once
 	};
 	// The features of cluster c's region, extracted once per labelling.
 	const Features &features(const cv::Mat &labels, const Cluster &c);
@@ -82,6 +87,7 @@ private:
 	Kernels kernels_;
 	std::array<FeatureDatabase, 2> databases_;
 	cv::Ptr<cv::SIFT> sift_;
+	std::unique_ptr<Sift> own_sift_; // the fast kernels with bounded regions
 	std::vector<Features> regions_;
 	size_t regions_used_ = 0;
 	cv::Mat grey_;
