@@ -239,9 +239,13 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 	}
 
 	const size_t w = size_t(max_image_.width) * 2, h = size_t(max_image_.height) * 2;
-	gauss_.assign(size_t(layers_) + 3, std::vector<float>(w * h));
+	// Gaussian images 1..layers, and a scratch plane for image 0 (the octave's base) and
+	// images layers + 1 and + 2, which only their differences read.
+	gauss_.assign(size_t(layers_) + 1, std::vector<float>(w * h));
 	dog_.assign(size_t(layers_) + 2, std::vector<float>(w * h));
-	tmp_.resize(std::max(w * h, (2 * size_t(max_radius) + 1) * w)); // also the blur's ring
+	tmp_.resize((2 * size_t(max_radius) + 1) * w); // the blur's ring
+	column_row_.resize(w);
+	doubled_rows_.resize(2 * w);
 	row_.resize(w + 2 * size_t(max_radius));
 	lines_.resize(2 * size_t(max_radius) + 1);
 	emitted_.resize(w * h * size_t(layers_));
@@ -353,8 +357,8 @@ HANDTRACK_SIFT_CLONES void blur_column(const float *const *line, float *__restri
 
 } // namespace
 
-// Separable Gaussian, reflect-101 borders; dst may be src when dog is null (a source row
-// is read before the output row over it is written). With dog, also dog = dst - src.
+// Separable Gaussian, reflect-101 borders; dst may be src (the row pass reads a source row
+// before the output row over it is written). With dog, also dog = dst - src.
 void Sift::blur(const float *src, float *dst, int w, int h, const Kernel &k, float *dog)
 {
 	const int r = k.radius;
@@ -379,7 +383,14 @@ void Sift::blur(const float *src, float *dst, int w, int h, const Kernel &k, flo
 		for (int j = -r; j <= r; ++j)
 			line[j] = tmp_.data() + size_t(reflect(y + j, h) % slots) * w;
 		const size_t at = size_t(y) * w;
-		blur_column(line, dst + at, w, taps, r, src + at, dog ? dog + at : nullptr);
+		if (dst == src && dog != nullptr) {
+			// In place: the difference needs the source row, which the row pass no
+			// longer reads.
+			blur_column(line, column_row_.data(), w, taps, r, src + at, dog + at);
+			std::memcpy(dst + at, column_row_.data(), sizeof(float) * size_t(w));
+		} else {
+			blur_column(line, dst + at, w, taps, r, src + at, dog ? dog + at : nullptr);
+		}
 	}
 }
 
@@ -406,9 +417,8 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 
 	// The doubled image (octave -1), bilinear as cv::resize INTER_LINEAR: sample x of the
 	// doubled row reads the input at x / 2 - 1/4, the edges replicated.
-	for (int y = 0; y < grey.rows; ++y) {
+	const auto doubled_row = [&](int y, float *out) {
 		const std::uint8_t *in = grey.ptr<std::uint8_t>(y);
-		float *out = tmp_.data() + size_t(y) * w0;
 		const int n = grey.cols;
 		out[0] = in[0];
 		for (int x = 1; x < n; ++x) {
@@ -416,22 +426,24 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 			out[2 * x] = 0.25f * float(in[x - 1]) + 0.75f * float(in[x]);
 		}
 		out[2 * n - 1] = in[n - 1];
-	}
+	};
 	float *base = gauss_[0].data();
+	float *ra = doubled_rows_.data(), *rb = doubled_rows_.data() + w0;
 	for (int y = 0; y < h0; ++y) {
 		const int i = y / 2;
-		const float *ri = tmp_.data() + size_t(i) * w0;
 		float *out = base + size_t(y) * w0;
 		if (y % 2 == 0 && i > 0) {
-			const float *up = ri - w0;
+			doubled_row(i - 1, ra);
+			doubled_row(i, rb);
 			for (int x = 0; x < w0; ++x)
-				out[x] = 0.25f * up[x] + 0.75f * ri[x];
+				out[x] = 0.25f * ra[x] + 0.75f * rb[x];
 		} else if (y % 2 == 1 && i + 1 < grey.rows) {
-			const float *down = ri + w0;
+			doubled_row(i, ra);
+			doubled_row(i + 1, rb);
 			for (int x = 0; x < w0; ++x)
-				out[x] = 0.75f * ri[x] + 0.25f * down[x];
+				out[x] = 0.75f * ra[x] + 0.25f * rb[x];
 		} else {
-			std::memcpy(out, ri, sizeof(float) * size_t(w0));
+			doubled_row(i, out);
 		}
 	}
 	blur(base, base, w0, h0, base_kernel_);
@@ -441,12 +453,18 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 	const float threshold = std::floor(0.5 * params_.contrast_threshold / layers_ * 255);
 	int w = w0, h = h0;
 	for (int o = 0; o < octaves && std::min(w, h) > 2 * kBorder; ++o) {
+		// Image i in plane i for 1..layers, else in the scratch plane 0: image 0 is read
+		// last by the blur into image 1, and layers + 1 by the blur into layers + 2 (in
+		// place).
+		const auto image = [&](int i) {
+			return gauss_[i <= layers_ ? size_t(i) : 0].data();
+		};
 		for (int i = 1; i < layers_ + 3; ++i)
-			blur(gauss_[size_t(i) - 1].data(), gauss_[size_t(i)].data(), w, h,
-			     kernels_[size_t(i)], dog_[size_t(i) - 1].data());
+			blur(image(i - 1), image(i), w, h, kernels_[size_t(i)],
+			     dog_[size_t(i) - 1].data());
 		const size_t n = size_t(w) * size_t(h);
 		// The next octave starts from the image of twice the base blur, every other
-		// pixel; image 0 is not read again in this one.
+		// pixel, in the scratch plane: no later step of this octave reads it.
 		const int nw = w / 2, nh = h / 2;
 		if (o + 1 < octaves) {
 			const float *src = gauss_[size_t(layers_)].data();

@@ -29,7 +29,7 @@
 // Input: a grey CV_8UC1 image (a view into a larger Mat works) no larger than max_image.
 // Output: keypoints, and descriptors as rows of a buffer the object owns (the next call
 // overwrites them). State: one octave's Gaussian and difference images at a time (the
-// doubled first octave's size: 2 max_image, 12 float planes with 3 layers, 4.9 MB for
+// doubled first octave's size: 2 max_image, 9 float planes with 3 layers, 3.7 MB for
 // 160x160), the keypoint and descriptor buffers (capacity() rows, 0.95 MB by default).
 // Cost: 3.4 ms for a 160x160 region here, 0.76 to 0.87 of cv::SIFT's at one thread
 // (bench/sift_bench.cpp, docs/results/performance.md): a third the Gaussian blurs, a
@@ -107,9 +107,10 @@ private:
 	Kernel base_kernel_;
 	std::vector<Kernel> kernels_; // kernels_[i] blurs Gaussian image i - 1 into i
 
-	// One octave's Gaussian and difference images, each sized for the doubled input.
+	// One octave's Gaussian images 1..layers (0: scratch) and differences, each sized for
+	// the doubled input.
 	std::vector<std::vector<float>> gauss_, dog_;
-	std::vector<float> tmp_, row_;
+	std::vector<float> tmp_, row_, column_row_, doubled_rows_;
 	std::vector<const float *> lines_;  // a column pass's rows
 	std::vector<std::uint8_t> flags_;   // one row's candidate extrema
 	std::vector<std::uint8_t> emitted_; // refined (layer, r, c) already emitted, per octave
