@@ -248,7 +248,7 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 	doubled_rows_.resize(2 * w);
 	row_.resize(w + 2 * size_t(max_radius));
 	lines_.resize(2 * size_t(max_radius) + 1);
-	emitted_.resize(w * h * size_t(layers_));
+	emitted_.resize(w * h * size_t(layers_) / 8 + 1);
 	flags_.resize(w);
 
 	// The largest keypoint scale in octave pixels: layer + offset below layers + 1.
@@ -474,7 +474,7 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 					dst[size_t(y) * nw + x] = src[size_t(2 * y) * w + 2 * x];
 		}
 
-		std::memset(emitted_.data(), 0, n * size_t(layers_));
+		std::memset(emitted_.data(), 0, n * size_t(layers_) / 8 + 1);
 		for (int layer = 1; layer <= layers_; ++layer) {
 			const float *prev = dog_[size_t(layer) - 1].data();
 			const float *cur = dog_[size_t(layer)].data();
@@ -784,10 +784,11 @@ void Sift::emit(const Peak &p, int w, int h)
 {
 	// One refined position gives the same keypoints whichever extremum led to it: cv::SIFT
 	// removes them as duplicates afterwards.
-	std::uint8_t &seen = emitted_[(size_t(p.layer - 1) * h + size_t(p.r)) * w + size_t(p.c)];
-	if (seen)
+	const size_t at = (size_t(p.layer - 1) * h + size_t(p.r)) * w + size_t(p.c);
+	const std::uint8_t bit = std::uint8_t(1u << (at % 8));
+	if (emitted_[at / 8] & bit)
 		return;
-	seen = 1;
+	emitted_[at / 8] |= bit;
 	const float sigma = float(params_.sigma);
 	const int L = layers_;
 	const int o = p.octave;

@@ -113,7 +113,7 @@ private:
 	std::vector<float> tmp_, row_, column_row_, doubled_rows_;
 	std::vector<const float *> lines_;  // a column pass's rows
 	std::vector<std::uint8_t> flags_;   // one row's candidate extrema
-	std::vector<std::uint8_t> emitted_; // refined (layer, r, c) already emitted, per octave
+	std::vector<std::uint8_t> emitted_; // bits: refined (layer, r, c) already emitted
 
 	// Gradient samples of one keypoint's orientation histogram or descriptor.
 	std::vector<float> sx_, sy_, sw_, srow_, scol_, sori_, smag_, axis_w_, axis_full_;
