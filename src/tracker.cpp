@@ -63,6 +63,7 @@ struct Tracker::Impl {
 	std::array<HandEvent, 2> events{};
 	std::array<std::int64_t, 2> lost_for{0, 0}; // frames since the hand was last active
 	std::vector<int> pool, votes;
+	std::array<std::vector<int>, 2> hand_votes; // recover()'s, per hand
 	TrackerStats stats;
 
 	std::int64_t frame = 0;
@@ -258,11 +259,13 @@ struct Tracker::Impl {
 		learner->forget_regions();
 		const LearningConfig &lc = config.learning;
 		std::array<int, 2> pick{-1, -1}, pick_votes{0, 0};
-		std::array<std::vector<int>, 2> hand_votes;
 		pool = candidates;
-		std::stable_sort(pool.begin(), pool.end(), [&](int a, int b) {
-			return cs[size_t(a)].area > cs[size_t(b)].area;
-		});
+		// Largest first, equals in candidate order: an insertion sort, since
+		// std::stable_sort takes a buffer from the heap and the list is short.
+		for (size_t i = 1; i < pool.size(); ++i)
+			for (size_t j = i;
+			     j > 0 && cs[size_t(pool[j])].area > cs[size_t(pool[j - 1])].area; --j)
+				std::swap(pool[j], pool[j - 1]);
 		if (pool.size() > size_t(lc.max_candidates))
 			pool.resize(size_t(lc.max_candidates));
 		for (Side s : kSides) {
