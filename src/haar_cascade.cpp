@@ -21,10 +21,6 @@ namespace simd
 std::size_t haar_stump_avx2(const std::int32_t *sum, const int *offset, const float *norm,
 			    double *t, std::size_t n, const int (*o)[4], const float *weight,
 			    bool three, float threshold, float left, float right);
-// src/simd/haar_neon.cpp (AArch64): the windows [0, returned) of n, a multiple of 4.
-std::size_t haar_stump_neon(const std::int32_t *sum, const int *offset, const float *norm,
-			    double *t, std::size_t n, const int (*o)[4], const float *weight,
-			    bool three, float threshold, float left, float right);
 } // namespace simd
 
 namespace
@@ -322,12 +318,8 @@ void HaarCascade::stump_over(const std::int32_t *sum, const int *offset, const f
 	const Node node = nd;
 	std::size_t j = 0;
 #if defined(HANDTRACK_HAAR_AVX2)
-	if (simd_)
+	if (avx2_)
 		j = simd::haar_stump_avx2(sum, offset, norm, t, n, node.o, node.weight, node.three,
-					  node.threshold, node.left, node.right);
-#elif defined(HANDTRACK_HAAR_NEON)
-	if (simd_)
-		j = simd::haar_stump_neon(sum, offset, norm, t, n, node.o, node.weight, node.three,
 					  node.threshold, node.left, node.right);
 #endif
 	for (; j < n; ++j)
@@ -341,8 +333,6 @@ bool HaarCascade::simd_available()
 {
 #if defined(HANDTRACK_HAAR_AVX2)
 	return isa_available(Isa::Avx2);
-#elif defined(HANDTRACK_HAAR_NEON)
-	return true; // AArch64 always has Advanced SIMD
 #else
 	return false;
 #endif

@@ -319,12 +319,12 @@ TEST(HaarCascade, RowPoolBandsGiveTheSameRectanglesInOrder)
 		GTEST_SKIP() << "no eval clips under " << test::data_dir();
 }
 
-// The vector stumps (AVX2, or NEON on AArch64, when the build and CPU have them; the other
-// tests run them) and the scalar loop give OpenCV's rectangles alike.
+// The AVX2 stumps (when this CPU has them; the other tests run them) and the scalar loop
+// give OpenCV's rectangles alike.
 TEST(HaarCascade, ScalarStumpsGiveTheSameRectangles)
 {
 	if (!HaarCascade::simd_available())
-		GTEST_SKIP() << "no AVX2 or AArch64 NEON here: only the scalar stumps run";
+		GTEST_SKIP() << "no AVX2 here: only the scalar stumps run";
 	cv::CascadeClassifier reference(cascade_path);
 	ASSERT_FALSE(reference.empty());
 	HaarCascade scalar;

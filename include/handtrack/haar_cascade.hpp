@@ -37,11 +37,10 @@ public:
 	bool empty() const { return stages_.empty(); }
 	cv::Size window() const { return window_; }
 
-	// Whether this build and CPU run the stumps on vectors: eight windows at a time with
-	// AVX2, four with AArch64 NEON. use_simd false keeps the scalar loop (the same
-	// rectangles; for the tests).
+	// Whether this build and CPU run the stumps eight windows at a time (AVX2); use_simd
+	// false keeps the scalar loop (the same rectangles; for the tests).
 	static bool simd_available();
-	void use_simd(bool on) { simd_ = on && simd_available(); }
+	void use_simd(bool on) { avx2_ = on && simd_available(); }
 
 	// Sizes the scratch for grey images up to max_size (detect grows it when needed).
 	void reserve(cv::Size max_size);
@@ -89,7 +88,7 @@ private:
 	void group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out);
 
 	cv::Size window_;
-	bool simd_ = simd_available();
+	bool avx2_ = simd_available();
 	std::vector<Stage> stages_;
 	std::vector<Stump> stumps_;
 	std::vector<Feature> features_;
