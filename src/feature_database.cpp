@@ -33,7 +33,9 @@ inline float squared_l2(const float *a, const float *b)
 
 // The nearest live row to query (a tie goes to the lowest row), -1 if none; *d2 its
 // squared distance. Built twice on x86-64, and the AVX2 build taken where the CPU has it.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// Not under the sanitizers: the clones' IFUNC resolvers run before their runtimes start.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) &&                             \
+	!defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 __attribute__((target_clones("avx2", "default")))
 #endif
 int nearest_row(const float *query, const float *rows, const char *live, int count, float *d2)
