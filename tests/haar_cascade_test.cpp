@@ -21,17 +21,6 @@ namespace
 const std::string cascade_path =
 	"/usr/share/opencv4/haarcascades/haarcascade_frontalface_default.xml";
 
-// OpenCV's one-thread order; restores the thread count after.
-class OneThread
-{
-public:
-	OneThread() : threads_(cv::getNumThreads()) { cv::setNumThreads(1); }
-	~OneThread() { cv::setNumThreads(threads_); }
-
-private:
-	int threads_;
-};
-
 struct Search {
 	cv::Size min_size, max_size;
 	cv::Rect roi; // empty: the whole image
@@ -131,7 +120,7 @@ TEST(HaarCascade, EqualsOpenCvOnSyntheticImages)
 	ASSERT_FALSE(reference.empty());
 	HaarCascade ours;
 	ASSERT_TRUE(ours.load(cascade_path));
-	OneThread one;
+	test::OneThread one;
 	std::mt19937 rng(3);
 	std::vector<cv::Mat> images;
 	cv::Mat noise(240, 320, CV_8U);
@@ -177,7 +166,7 @@ TEST(HaarCascade, EqualsOpenCvOnRealFrames)
 	ASSERT_FALSE(reference.empty());
 	HaarCascade ours;
 	ASSERT_TRUE(ours.load(cascade_path));
-	OneThread one;
+	test::OneThread one;
 	int frames = 0, runs = 0, faces = 0;
 	// Under emulation (5 to 70 times slower), two frames a clip.
 	const std::vector<int> wanted =
@@ -228,7 +217,7 @@ TEST(HaarCascade, EqualsOpenCvWithTheFaceOnTheLastRows)
 	ASSERT_FALSE(reference.empty());
 	HaarCascade ours;
 	ASSERT_TRUE(ours.load(cascade_path));
-	OneThread one;
+	test::OneThread one;
 	int views = 0;
 	test::for_eval_frames({5, 45}, [&](const std::string &clip, int index, const cv::Mat &bgr) {
 		cv::Mat grey, g;
@@ -293,7 +282,7 @@ TEST(HaarCascade, RowPoolBandsGiveTheSameRectanglesInOrder)
 	ASSERT_FALSE(reference.empty());
 	HaarCascade ours;
 	ASSERT_TRUE(ours.load(cascade_path));
-	OneThread one;
+	test::OneThread one;
 	RowPool two(2), three(3);
 	int frames = 0;
 	test::for_eval_frames({10, 60}, [&](const std::string &clip, int index,
@@ -330,7 +319,7 @@ TEST(HaarCascade, ScalarStumpsGiveTheSameRectangles)
 	HaarCascade scalar;
 	ASSERT_TRUE(scalar.load(cascade_path));
 	scalar.use_simd(false);
-	OneThread one;
+	test::OneThread one;
 	int frames = 0;
 	test::for_eval_frames(
 		{15, 65}, [&](const std::string &clip, int index, const cv::Mat &bgr) {

@@ -1,6 +1,7 @@
 #include "handtrack/sift.hpp"
 
 #include "hand_crops.hpp"
+#include "test_data.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/features2d.hpp>
@@ -15,16 +16,6 @@ using namespace handtrack;
 namespace
 {
 
-class OneThread
-{
-public:
-	OneThread() : threads_(cv::getNumThreads()) { cv::setNumThreads(1); }
-	~OneThread() { cv::setNumThreads(threads_); }
-
-private:
-	int threads_;
-};
-
 double angle_difference(double a, double b)
 {
 	const double d = std::fmod(std::fabs(a - b), 360.0);
@@ -37,6 +28,18 @@ struct Match {
 	double response_error = 0; // the largest relative difference in response
 	double descriptor_sum = 0, descriptor_max = 0;
 	int far = 0; // of the matched: descriptors more than 5 % of the norm (25.6) apart
+
+	// Adds another image's tally: counts and sums add, worst cases keep the worst.
+	void add(const Match &o)
+	{
+		matched += o.matched;
+		total += o.total;
+		same_octave += o.same_octave;
+		response_error = std::max(response_error, o.response_error);
+		descriptor_sum += o.descriptor_sum;
+		descriptor_max = std::max(descriptor_max, o.descriptor_max);
+		far += o.far;
+	}
 };
 
 // For each of a's keypoints, one of b's within 0.5 px, 5 % in size and 5 degrees in angle
@@ -88,7 +91,7 @@ TEST(Sift, MatchesOpenCvOnWholeFrames)
 	});
 	if (frames.empty())
 		GTEST_SKIP() << "no eval clips (HANDTRACK_DATA)";
-	OneThread one;
+	handtrack::test::OneThread one;
 	cv::Ptr<cv::SIFT> reference = cv::SIFT::create(0, 3, 0.04);
 	Sift ours(SiftParams{}, cv::Size(320, 240));
 	Match a_total, b_total;
@@ -100,15 +103,8 @@ TEST(Sift, MatchesOpenCvOnWholeFrames)
 		ours.detect_and_compute(frame, got, dg);
 		dropped += ours.dropped();
 		const Match a = match(want, dw, got, dg), b = match(got, dg, want, dw);
-		a_total.matched += a.matched;
-		a_total.total += a.total;
-		a_total.descriptor_sum += a.descriptor_sum;
-		a_total.descriptor_max = std::max(a_total.descriptor_max, a.descriptor_max);
-		a_total.far += a.far;
-		a_total.same_octave += a.same_octave;
-		a_total.response_error = std::max(a_total.response_error, a.response_error);
-		b_total.matched += b.matched;
-		b_total.total += b.total;
+		a_total.add(a);
+		b_total.add(b);
 	}
 	// Measured here: 1746 of 1746 both ways, descriptor distance mean 0.19 and max 19.4.
 	EXPECT_GE(a_total.matched, 0.995 * a_total.total);
@@ -135,7 +131,7 @@ TEST(Sift, MatchesOpenCvOnHandRegions)
 	const std::vector<cv::Mat> crops = test::hand_crops();
 	if (crops.empty())
 		GTEST_SKIP() << "no eval clips (HANDTRACK_DATA)";
-	OneThread one;
+	handtrack::test::OneThread one;
 	cv::Ptr<cv::SIFT> reference = cv::SIFT::create(0, 3, 0.04);
 	Sift ours(SiftParams{}, cv::Size(160, 160));
 	Match theirs_in_ours, ours_in_theirs;
@@ -158,17 +154,8 @@ TEST(Sift, MatchesOpenCvOnHandRegions)
 			same_order = cv::norm(want[i].pt - got[i].pt) < 0.01 &&
 				     angle_difference(want[i].angle, got[i].angle) < 1;
 		in_order += same_order;
-		theirs_in_ours.matched += a.matched;
-		theirs_in_ours.total += a.total;
-		theirs_in_ours.descriptor_sum += a.descriptor_sum;
-		theirs_in_ours.descriptor_max =
-			std::max(theirs_in_ours.descriptor_max, a.descriptor_max);
-		theirs_in_ours.far += a.far;
-		theirs_in_ours.same_octave += a.same_octave;
-		theirs_in_ours.response_error =
-			std::max(theirs_in_ours.response_error, a.response_error);
-		ours_in_theirs.matched += b.matched;
-		ours_in_theirs.total += b.total;
+		theirs_in_ours.add(a);
+		ours_in_theirs.add(b);
 	}
 	// Measured here: 2270 of 2271 and 2270 of 2270 matched, descriptor distance mean 0.22
 	// and max 13.5 (of a norm of 512), at most 239 keypoints (0.0093 a pixel), 42 of the

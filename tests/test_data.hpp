@@ -71,4 +71,15 @@ for_eval_frames(const std::vector<int> &frames,
 	}
 }
 
+// OpenCV's one-thread order; restores the thread count after.
+class OneThread
+{
+public:
+	OneThread() : threads_(cv::getNumThreads()) { cv::setNumThreads(1); }
+	~OneThread() { cv::setNumThreads(threads_); }
+
+private:
+	int threads_;
+};
+
 } // namespace handtrack::test
