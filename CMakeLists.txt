@@ -254,10 +254,10 @@ if(NOT HANDTRACK_SANITIZE)
 	if(HANDTRACK_TESTS)
 		# One OpenCV thread, so that each allocation lands in the stage that made it
 		# (TBB's workers would count into whichever stage was running). 1,000 frames after
-		# warm-up, the count issue 6 asks for (about 40 s here).
+		# warm-up, the count issue 6 asks for, in every mode.
 		add_test(NAME Allocations.FastStagesMakeNone
 			COMMAND handtrack_allocations --frames 1000 --warmup 100 --threads 1
-				--modes T,DT --kernels fast
+				--modes T,DT,DTL --kernels fast
 				--require-zero resize,colour,face,skin,background,clusters,hands)
 	endif()
 	if(HANDTRACK_TESTS)

@@ -1,15 +1,18 @@
 // handtrack_allocations: heap allocations per frame of the pipeline, after warm-up, in each
-// mode, counted by bench/heap_counter. The fast kernels' resize, colour, skin, background,
-// clusters and hands stages (T, DT) make none, which ctest's Allocations.FastStagesMakeNone
-// holds them to; face detection (OpenCV's cascade) and, in DTL, SIFT and FLANN still
-// allocate inside OpenCV.
-//   handtrack_allocations [--frames N] [--warmup N] [--size WxH] [--scene NAME] [--threads N]
+// mode, counted by bench/heap_counter. With the fast kernels no stage makes any, in T, DT or
+// DTL (learning included: our Sift, exact search, and the detector's patch without OpenCV's
+// allocating calls), which ctest's Allocations.FastStagesMakeNone holds them to; the
+// reference kernels allocate inside OpenCV.
+//   handtrack_allocations [--frames N] [--warmup N] [--size WxH] [--scene NAME | --clip FILE]
+//                         [--threads N]
 //                         [--modes T,DT,DTL] [--kernels fast,reference] [--require-zero STAGE,...]
 //                         [--profile NAME]
+// --clip: frames of a video file (resized to --size, decoded beforehand, looped) instead of
+// a synthetic scene.
 // --profile: the shipped profile's parameters (its --set list), size and threads, unless
 // --size or --threads says otherwise.
-// --require-zero: exit 1 unless each named stage of the fast kernels made no allocation in
-// any mode run.
+// --require-zero: exit 1 unless each named stage of the fast kernels, and process() as a
+// whole, made no allocation in any mode run.
 #include "heap_counter.hpp"
 
 #include "handtrack/profile.hpp"
@@ -18,6 +21,7 @@
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <array>
 #include <cstdio>
@@ -61,7 +65,7 @@ int main(int argc, char **argv)
 	std::string size_text = "640x480", scene_name = "crossing";
 	int threads = -1;
 	std::string modes_text = "T,DT,DTL", kernels_text = "fast,reference", require_text;
-	std::string profile_name;
+	std::string profile_name, clip_path;
 	bool size_given = false;
 	for (int i = 1; i + 1 < argc; i += 2) {
 		const std::string k = argv[i], v = argv[i + 1];
@@ -75,6 +79,8 @@ int main(int argc, char **argv)
 			profile_name = v;
 		else if (k == "--scene")
 			scene_name = v;
+		else if (k == "--clip")
+			clip_path = v;
 		else if (k == "--threads")
 			threads = std::atoi(v.c_str());
 		else if (k == "--modes")
@@ -146,18 +152,42 @@ int main(int argc, char **argv)
 	}
 	bool failed = false;
 	const SyntheticScene scene(scene_name, size);
+	// The clip decoded beforehand, up to 256 MB of frames, and the decoder closed: its
+	// threads allocate while they run, and would count into whichever stage was running.
+	std::vector<cv::Mat> clip;
+	if (!clip_path.empty()) {
+		cv::VideoCapture capture(clip_path);
+		cv::Mat decoded;
+		const size_t most = std::max<size_t>(1, (size_t(256) << 20) / (size.area() * 3));
+		while (clip.size() < most && capture.read(decoded)) {
+			clip.emplace_back();
+			cv::resize(decoded, clip.back(), size, 0, 0, cv::INTER_AREA);
+		}
+		if (clip.empty()) {
+			std::fprintf(stderr, "handtrack_allocations: --clip: no frames in %s\n",
+				     clip_path.c_str());
+			return 2;
+		}
+	}
+	SceneTruth truth;
+	// Frame f of the input: the scene's, or the clip's (from its start again at its end).
+	auto next_frame = [&](long f, cv::Mat &bgr) {
+		if (clip.empty())
+			scene.render(int(f % scene.frame_count()), bgr, truth);
+		else
+			clip[size_t(f) % clip.size()].copyTo(bgr);
+	};
+	const std::string input = clip_path.empty() ? scene_name + " scene" : clip_path;
 	std::printf("allocations per frame after %ld frames of warm-up, over %ld frames of the "
-		    "%s scene at %dx%d, %d OpenCV threads%s%s\n",
-		    warmup, frames, scene_name.c_str(), size.width, size.height,
-		    cv::getNumThreads(), profile_name.empty() ? "" : ", profile ",
-		    profile_name.c_str());
+		    "%s at %dx%d, %d OpenCV threads%s%s\n",
+		    warmup, frames, input.c_str(), size.width, size.height, cv::getNumThreads(),
+		    profile_name.empty() ? "" : ", profile ", profile_name.c_str());
 	set_allocation_probe(allocations);
 	std::printf("%-5s %-10s %12s %12s", "mode", "kernels", "allocations", "bytes");
 	for (int s = 0; s < int(Stage::Count); ++s)
 		std::printf(" %10s", stage_name(Stage(s)));
 	std::printf("\n");
 	cv::Mat bgr;
-	SceneTruth truth;
 	for (Mode mode : modes) {
 		for (Kernels kernels : kernel_list) {
 			Config c;
@@ -175,27 +205,23 @@ int main(int argc, char **argv)
 				return 1;
 			}
 			long n = 0;
-			long long start_count = 0, start_bytes = 0;
+			long long made = 0, made_bytes = 0; // inside process(), after warm-up
 			std::array<long long, std::size_t(Stage::Count)> start_stages{};
 			for (long f = 0; f < warmup + frames; ++f) {
-				scene.render(int(f % scene.frame_count()), bgr, truth);
-				if (f == warmup) {
-					start_count = allocations();
-					start_bytes = allocated_bytes();
+				next_frame(f, bgr);
+				if (f == warmup)
 					start_stages = t->stats().stage_allocations;
-				}
+				// Counted around the call alone: rendering the scene allocates too.
+				const long long a0 = allocations(), b0 = allocated_bytes();
 				t->process(bgr);
-				n += f >= warmup;
+				if (f >= warmup) {
+					made += allocations() - a0;
+					made_bytes += allocated_bytes() - b0;
+					++n;
+				}
 			}
-			// Rendering allocates too: count it alone and take it off.
-			const long long a0 = allocations(), b0 = allocated_bytes();
-			for (long f = 0; f < frames; ++f)
-				scene.render(int(f % scene.frame_count()), bgr, truth);
-			const long long render_count = allocations() - a0;
-			const long long render_bytes = allocated_bytes() - b0;
-			const double per_frame =
-				double(a0 - start_count - render_count) / double(n);
-			const double bytes = double(b0 - start_bytes - render_bytes) / double(n);
+			const double per_frame = double(made) / double(n);
+			const double bytes = double(made_bytes) / double(n);
 			std::printf("%-5s %-10s %12.1f %12.0f", mode_name(mode),
 				    kernels == Kernels::Fast ? "fast" : "reference", per_frame,
 				    bytes);
@@ -204,14 +230,23 @@ int main(int argc, char **argv)
 							      start_stages[s]) /
 							       double(n));
 			std::printf("\n");
+			if (!required.empty() && kernels == Kernels::Fast && made != 0) {
+				std::printf(
+					"FAIL: %s, fast kernels: process() made %lld allocations "
+					"in %ld frames\n",
+					mode_name(mode), made, n);
+				failed = true;
+			}
 			for (int st : required) {
-				const long long made = t->stats().stage_allocations[size_t(st)] -
-						       start_stages[size_t(st)];
-				if (kernels == Kernels::Fast && made != 0) {
+				const long long in_stage =
+					t->stats().stage_allocations[size_t(st)] -
+					start_stages[size_t(st)];
+				if (kernels == Kernels::Fast && in_stage != 0) {
 					std::printf(
 						"FAIL: %s, fast kernels: the %s stage made %lld "
 						"allocations in %ld frames\n",
-						mode_name(mode), stage_name(Stage(st)), made, n);
+						mode_name(mode), stage_name(Stage(st)), in_stage,
+						n);
 					failed = true;
 				}
 			}

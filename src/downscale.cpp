@@ -13,23 +13,24 @@ namespace handtrack
 namespace
 {
 
-// Any factor but 2 (halve, below).
-template <int Channels> void downscale(const cv::Mat &src, int f, cv::Mat &dst, int begin, int end)
+// Whole factors fx by fy but 2 by 2 (halve, below).
+template <int Channels>
+void block_mean(const cv::Mat &src, int fx, int fy, cv::Mat &dst, int begin, int end)
 {
-	const int area = f * f;
+	const int area = fx * fy;
 	const int cols = dst.cols; // a local: byte stores could alias dst's fields
 	for (int y = begin; y < end; ++y) {
 		uchar *out = dst.ptr<uchar>(y);
 		for (int x = 0; x < cols; ++x)
 			for (int c = 0; c < Channels; ++c) {
 				int sum = 0;
-				for (int dy = 0; dy < f; ++dy) {
+				for (int dy = 0; dy < fy; ++dy) {
 					const uchar *in =
-						src.ptr<uchar>(y * f + dy) + x * f * Channels + c;
-					for (int dx = 0; dx < f; ++dx)
+						src.ptr<uchar>(y * fy + dy) + x * fx * Channels + c;
+					for (int dx = 0; dx < fx; ++dx)
 						sum += in[dx * Channels];
 				}
-				// INTER_AREA's rounding beyond factor 2: the float mean, half to
+				// INTER_AREA's rounding but at 2 by 2: the float mean, half to
 				// even.
 				out[x * Channels + c] =
 					cv::saturate_cast<uchar>(float(sum) * (1.f / float(area)));
@@ -103,6 +104,18 @@ void halve(const cv::Mat &src, cv::Mat &dst, int begin, int end, bool scalar_onl
 	}
 }
 
+// dst: src's block means, fx by fy pixels, src's sides their multiples.
+void area_block_mean(const cv::Mat &src, int fx, int fy, cv::Mat &dst)
+{
+	const bool colour = src.channels() == 3;
+	if (fx == 2 && fy == 2)
+		colour ? halve<3>(src, dst, 0, dst.rows, false)
+		       : halve<1>(src, dst, 0, dst.rows, false);
+	else
+		colour ? block_mean<3>(src, fx, fy, dst, 0, dst.rows)
+		       : block_mean<1>(src, fx, fy, dst, 0, dst.rows);
+}
+
 } // namespace
 
 bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool, bool scalar_only)
@@ -117,8 +130,8 @@ bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool,
 			colour ? halve<3>(src, dst, begin, end, scalar_only)
 			       : halve<1>(src, dst, begin, end, scalar_only);
 		else
-			colour ? downscale<3>(src, factor, dst, begin, end)
-			       : downscale<1>(src, factor, dst, begin, end);
+			colour ? block_mean<3>(src, factor, factor, dst, begin, end)
+			       : block_mean<1>(src, factor, factor, dst, begin, end);
 	};
 	if (pool)
 		pool->run(dst.rows, body);
@@ -135,20 +148,33 @@ int whole_factor(cv::Size from, int to_width)
 	return from.height % k == 0 ? k : 0;
 }
 
-AreaResize::AreaResize(cv::Size max_src)
+AreaResize::AreaResize(cv::Size max_src, cv::Size max_dst, int channels)
 {
-	reserve(max_src);
+	reserve(max_src, max_dst, channels);
 }
 
-void AreaResize::reserve(cv::Size max_src)
+void AreaResize::reserve(cv::Size max_src, cv::Size max_dst, int channels)
 {
-	max_src_ = cv::Size(std::max(max_src.width, 1), std::max(max_src.height, 1));
-	// At most two entries per source index plus one per destination index, each axis.
-	x_.resize(size_t(3 * max_src_.width + 2));
-	y_.resize(size_t(3 * max_src_.height + 2));
-	row_.resize(size_t(max_src_.width));
-	sum_.resize(size_t(max_src_.width));
-	out_.create(max_src_, CV_8UC1);
+	max_src_ = cv::Size(std::max({max_src.width, max_src_.width, 1}),
+			    std::max({max_src.height, max_src_.height, 1}));
+	max_dst_ = cv::Size(std::max({max_dst.width, max_dst_.width, 1}),
+			    std::max({max_dst.height, max_dst_.height, 1}));
+	channels_ = std::max(channels_, channels == 3 ? 3 : 1);
+	const size_t src_w = size_t(max_src_.width), src_h = size_t(max_src_.height);
+	const size_t dst_w = size_t(max_dst_.width), dst_h = size_t(max_dst_.height);
+	const size_t cn = size_t(channels_);
+	// Shrinking: at most two entries per source index plus one per destination index.
+	x_.resize(3 * src_w + 2);
+	y_.resize(3 * src_h + 2);
+	row_.resize(src_w * cn);
+	sum_.resize(src_w * cn);
+	column_.resize(dst_w);
+	column_weight_.resize(2 * dst_w);
+	line_.resize(dst_h);
+	line_weight_.resize(2 * dst_h);
+	taps_.resize(2 * dst_w * cn);
+	out_.create(std::max(max_src_.height, max_dst_.height),
+		    std::max(max_src_.width, max_dst_.width), CV_MAKETYPE(CV_8U, channels_));
 }
 
 int AreaResize::weights(int src_size, int dst_size, double scale, Weight *out)
@@ -172,13 +198,142 @@ int AreaResize::weights(int src_size, int dst_size, double scale, Weight *out)
 	return k;
 }
 
+void AreaResize::shrink(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y)
+{
+	const int cn = src.channels();
+	const int nx = weights(src.cols, dst.cols, scale_x, x_.data());
+	const int ny = weights(src.rows, dst.rows, scale_y, y_.data());
+	const int cols = dst.cols * cn;
+	float *row = row_.data(), *sum = sum_.data();
+	std::fill(sum, sum + cols, 0.0f);
+	int current = y_[0].to;
+	auto flush = [&](int y, float beta, const float *next) {
+		uchar *out = dst.ptr<uchar>(y);
+		for (int x = 0; x < cols; ++x) {
+			out[x] = cv::saturate_cast<uchar>(sum[x]);
+			sum[x] = next ? beta * next[x] : 0.0f;
+		}
+	};
+	for (int j = 0; j < ny; ++j) {
+		const Weight &w = y_[size_t(j)];
+		const uchar *in = src.ptr<uchar>(w.from);
+		std::fill(row, row + cols, 0.0f);
+		for (int k = 0; k < nx; ++k) {
+			const Weight &v = x_[size_t(k)];
+			for (int c = 0; c < cn; ++c)
+				row[v.to * cn + c] += in[v.from * cn + c] * v.alpha;
+		}
+		const float beta = w.alpha;
+		if (w.to != current) {
+			flush(current, beta, row);
+			current = w.to;
+		} else {
+			for (int x = 0; x < cols; ++x)
+				sum[x] += beta * row[x];
+		}
+	}
+	flush(current, 0.0f, nullptr);
+}
+
+namespace
+{
+
+constexpr int kCoefficientBits = 11; // OpenCV's INTER_RESIZE_COEF_BITS
+constexpr int kCoefficientOne = 1 << kCoefficientBits;
+
+// OpenCV's source index and weights for destination index d of an axis enlarged (or mixed
+// with an enlarged one) under INTER_AREA: the weight of the next source pixel is the part of
+// the destination cell past the current one's right edge.
+void area_bilinear_tap(int d, double scale, double inv_scale, int &s, float &f)
+{
+	s = cvFloor(d * scale);
+	f = float((d + 1) - (s + 1) * inv_scale);
+	f = f <= 0 ? 0.0f : f - float(cvFloor(f));
+}
+
+void fixed_weights(float f, short *out)
+{
+	out[0] = cv::saturate_cast<short>((1.0f - f) * kCoefficientOne);
+	out[1] = cv::saturate_cast<short>(f * kCoefficientOne);
+}
+
+} // namespace
+
+void AreaResize::enlarge_row(const uchar *in, int cn, int width, int *out) const
+{
+	for (int d = 0; d < width; ++d) {
+		const uchar *p = in + column_[size_t(d)] * cn;
+		int *o = out + d * cn;
+		if (d < limit_) {
+			const int a0 = column_weight_[size_t(2 * d)],
+				  a1 = column_weight_[size_t(2 * d + 1)];
+			for (int c = 0; c < cn; ++c)
+				o[c] = p[c] * a0 + p[c + cn] * a1;
+		} else {
+			for (int c = 0; c < cn; ++c)
+				o[c] = p[c] * kCoefficientOne;
+		}
+	}
+}
+
+void AreaResize::enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y)
+{
+	const int cn = src.channels(), width = dst.cols, elements = width * cn;
+	limit_ = width;
+	for (int d = 0; d < width; ++d) {
+		int s;
+		float f;
+		area_bilinear_tap(d, scale_x, 1.0 / scale_x, s, f);
+		if (s + 1 >= src.cols) {
+			limit_ = std::min(limit_, d);
+			if (s >= src.cols - 1) {
+				f = 0.0f;
+				s = src.cols - 1;
+			}
+		}
+		column_[size_t(d)] = s;
+		fixed_weights(f, &column_weight_[size_t(2 * d)]);
+	}
+	// Rows have no such edge case: OpenCV clamps the row indices instead, and keeps the
+	// weights.
+	for (int d = 0; d < dst.rows; ++d) {
+		float f;
+		area_bilinear_tap(d, scale_y, 1.0 / scale_y, line_[size_t(d)], f);
+		fixed_weights(f, &line_weight_[size_t(2 * d)]);
+	}
+	int *upper = taps_.data(), *lower = upper + elements;
+	int have_upper = -1, have_lower = -1; // the source rows upper and lower hold
+	for (int y = 0; y < dst.rows; ++y) {
+		const int r0 = std::min(line_[size_t(y)], src.rows - 1);
+		const int r1 = std::min(line_[size_t(y)] + 1, src.rows - 1);
+		if (r0 == have_lower) {
+			std::swap(upper, lower);
+			std::swap(have_upper, have_lower);
+		}
+		if (r0 != have_upper) {
+			enlarge_row(src.ptr<uchar>(r0), cn, width, upper);
+			have_upper = r0;
+		}
+		if (r1 != have_lower) {
+			enlarge_row(src.ptr<uchar>(r1), cn, width, lower);
+			have_lower = r1;
+		}
+		const int b0 = line_weight_[size_t(2 * y)], b1 = line_weight_[size_t(2 * y + 1)];
+		uchar *out = dst.ptr<uchar>(y);
+		// OpenCV's rounding, in its vector loop and its scalar tail alike: each sum cut to
+		// 16 bits, multiplied keeping the high half, then 2 more bits rounded off.
+		for (int x = 0; x < elements; ++x) {
+			const int p = (cv::saturate_cast<short>(upper[x] >> 4) * b0) >> 16;
+			const int q = (cv::saturate_cast<short>(lower[x] >> 4) * b1) >> 16;
+			out[x] = cv::saturate_cast<uchar>((p + q + 2) >> 2);
+		}
+	}
+}
+
 bool AreaResize::resize(const cv::Mat &src, cv::Size dsize, double fx, double fy, cv::Mat &dst)
 {
-	if (src.type() != CV_8UC1 || src.empty())
+	if ((src.type() != CV_8UC1 && src.type() != CV_8UC3) || src.empty())
 		return false;
-	if (src.cols > max_src_.width || src.rows > max_src_.height)
-		reserve(cv::Size(std::max(src.cols, max_src_.width),
-				 std::max(src.rows, max_src_.height)));
 	// cv::resize's scales: from fx, fy with the size rounded, or from the sizes.
 	double inv_x = fx, inv_y = fy;
 	if (dsize.empty()) {
@@ -190,55 +345,30 @@ bool AreaResize::resize(const cv::Mat &src, cv::Size dsize, double fx, double fy
 		inv_x = double(dsize.width) / src.cols;
 		inv_y = double(dsize.height) / src.rows;
 	}
-	if (dsize.width < 1 || dsize.height < 1 || dsize.width > src.cols ||
-	    dsize.height > src.rows)
+	if (dsize.width < 1 || dsize.height < 1)
 		return false;
-	dst = out_(cv::Rect(cv::Point(), dsize));
-	if (dsize == src.size()) {
-		src.copyTo(dst);
-		return true;
-	}
 	const double scale_x = 1.0 / inv_x, scale_y = 1.0 / inv_y;
-	if (scale_x < 1.0 || scale_y < 1.0)
-		return false;
 	const int whole_x = cv::saturate_cast<int>(scale_x),
 		  whole_y = cv::saturate_cast<int>(scale_y);
-	if (std::abs(scale_x - whole_x) < DBL_EPSILON &&
-	    std::abs(scale_y - whole_y) < DBL_EPSILON) {
-		if (whole_x != whole_y || !area_downscale(src, whole_x, dst)) {
-			dst = cv::Mat();
-			return false;
-		}
-		return true;
-	}
-	const int nx = weights(src.cols, dsize.width, scale_x, x_.data());
-	const int ny = weights(src.rows, dsize.height, scale_y, y_.data());
-	const int cols = dsize.width;
-	float *row = row_.data(), *sum = sum_.data();
-	std::fill(sum, sum + cols, 0.0f);
-	int current = y_[0].to;
-	for (int j = 0; j < ny; ++j) {
-		const Weight &w = y_[size_t(j)];
-		const uchar *in = src.ptr<uchar>(w.from);
-		std::fill(row, row + cols, 0.0f);
-		for (int k = 0; k < nx; ++k)
-			row[x_[size_t(k)].to] += in[x_[size_t(k)].from] * x_[size_t(k)].alpha;
-		const float beta = w.alpha;
-		if (w.to != current) {
-			uchar *out = dst.ptr<uchar>(current);
-			for (int x = 0; x < cols; ++x) {
-				out[x] = cv::saturate_cast<uchar>(sum[x]);
-				sum[x] = beta * row[x];
-			}
-			current = w.to;
-		} else {
-			for (int x = 0; x < cols; ++x)
-				sum[x] += beta * row[x];
-		}
-	}
-	uchar *out = dst.ptr<uchar>(current);
-	for (int x = 0; x < cols; ++x)
-		out[x] = cv::saturate_cast<uchar>(sum[x]);
+	const bool whole = std::abs(scale_x - whole_x) < DBL_EPSILON &&
+			   std::abs(scale_y - whole_y) < DBL_EPSILON;
+	const bool shrinking = scale_x >= 1.0 && scale_y >= 1.0;
+	if (shrinking && whole &&
+	    (src.cols != whole_x * dsize.width || src.rows != whole_y * dsize.height))
+		return false;
+	if (src.cols > max_src_.width || src.rows > max_src_.height ||
+	    dsize.width > max_dst_.width || dsize.height > max_dst_.height ||
+	    src.channels() > channels_)
+		reserve(src.size(), dsize, src.channels());
+	dst = cv::Mat(dsize, src.type(), out_.data, out_.step);
+	if (dsize == src.size())
+		src.copyTo(dst);
+	else if (shrinking && whole)
+		area_block_mean(src, whole_x, whole_y, dst);
+	else if (shrinking)
+		shrink(src, dst, scale_x, scale_y);
+	else
+		enlarge(src, dst, scale_x, scale_y);
 	return true;
 }
 

@@ -14,18 +14,19 @@ std::string default_model_path()
 	return shipped_file("models/hand_detector.yml.gz", HANDTRACK_DEFAULT_MODEL);
 }
 
-HandDetector::HandDetector(std::unique_ptr<HandClassifier> classifier)
-    : classifier_(std::move(classifier)), features_(classifier_->features()),
+HandDetector::HandDetector(std::unique_ptr<HandClassifier> classifier, Kernels kernels)
+    : classifier_(std::move(classifier)), features_(classifier_->features(), kernels),
       row_(std::size_t(features_.length()))
 {
 }
 
-std::unique_ptr<HandDetector> HandDetector::load(const std::string &path, std::string *error)
+std::unique_ptr<HandDetector> HandDetector::load(const std::string &path, std::string *error,
+						 Kernels kernels)
 {
 	auto classifier = HandClassifier::load(path.empty() ? default_model_path() : path, error);
 	if (!classifier)
 		return nullptr;
-	return std::unique_ptr<HandDetector>(new HandDetector(std::move(classifier)));
+	return std::unique_ptr<HandDetector>(new HandDetector(std::move(classifier), kernels));
 }
 
 float HandDetector::score(const cv::Mat &bgr, const cv::Rect &box, double margin)

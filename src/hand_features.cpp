@@ -1,5 +1,7 @@
 #include "handtrack/hand_features.hpp"
 
+#include "handtrack/colour_bins.hpp"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -17,13 +19,39 @@ constexpr int kPatchPixels = kPatchWidth * kPatchHeight;
 constexpr int kBins = 256;
 
 // Chai and Ngan's rule on OpenCV's YCrCb (channels Y, Cr, Cb), bounds inclusive.
-const cv::Scalar kSkinLow(0, 133, 77);
-const cv::Scalar kSkinHigh(255, 173, 127);
+constexpr int kCrLow = 133, kCrHigh = 173, kCbLow = 77, kCbHigh = 127;
 
-void skin_rule_into(const cv::Mat &bgr, cv::Mat &ycrcb, cv::Mat &mask)
+// cv::cvtColor(COLOR_BGR2YCrCb) then cv::inRange with the bounds above, pixel for pixel and
+// without the intermediate image: OpenCV's 8-bit conversion is 14-bit fixed point (Y rounded
+// first, then Cr and Cb from it), coefficients 0.299, 0.587, 0.114, 0.713 and 0.564 scaled by
+// 2^14 (color_yuv.simd.hpp). tests/hand_features_test.cpp checks every one of the 2^24 colours.
+void skin_rule_into(const cv::Mat &bgr, cv::Mat &mask)
+{
+	constexpr int shift = 14, half = 1 << (shift - 1), delta = 128 << shift;
+	constexpr int r_to_y = 4899, g_to_y = 9617, b_to_y = 1868, to_cr = 11682, to_cb = 9241;
+	mask.create(bgr.size(), CV_8UC1);
+	for (int y = 0; y < bgr.rows; ++y) {
+		const uchar *in = bgr.ptr<uchar>(y);
+		uchar *out = mask.ptr<uchar>(y);
+		for (int x = 0; x < bgr.cols; ++x, in += 3) {
+			const int b = in[0], g = in[1], r = in[2];
+			const int luma = (b * b_to_y + g * g_to_y + r * r_to_y + half) >> shift;
+			const int cr = cv::saturate_cast<uchar>(
+				((r - luma) * to_cr + delta + half) >> shift);
+			const int cb = cv::saturate_cast<uchar>(
+				((b - luma) * to_cb + delta + half) >> shift);
+			out[x] = cr >= kCrLow && cr <= kCrHigh && cb >= kCbLow && cb <= kCbHigh
+					 ? 255
+					 : 0;
+		}
+	}
+}
+
+// The same through OpenCV, the reference kernels' way.
+void skin_rule_opencv(const cv::Mat &bgr, cv::Mat &ycrcb, cv::Mat &mask)
 {
 	cv::cvtColor(bgr, ycrcb, cv::COLOR_BGR2YCrCb);
-	cv::inRange(ycrcb, kSkinLow, kSkinHigh, mask);
+	cv::inRange(ycrcb, cv::Scalar(0, kCrLow, kCbLow), cv::Scalar(255, kCrHigh, kCbHigh), mask);
 }
 
 // The top-left size x type view of buffer, which grows (never shrinks) to
@@ -87,8 +115,16 @@ bool parse_feature_form(std::string_view name, FeatureForm &out)
 
 void skin_rule_mask(const cv::Mat &bgr, cv::Mat &mask)
 {
+	if (bgr.type() != CV_8UC3)
+		throw std::invalid_argument("skin_rule_mask: image must be CV_8UC3, got " +
+					    cv::typeToString(bgr.type()));
+	skin_rule_into(bgr, mask);
+}
+
+void skin_rule_mask_opencv(const cv::Mat &bgr, cv::Mat &mask)
+{
 	cv::Mat ycrcb;
-	skin_rule_into(bgr, ycrcb, mask);
+	skin_rule_opencv(bgr, ycrcb, mask);
 }
 
 int feature_length(const FeatureSpec &spec)
@@ -110,7 +146,28 @@ std::string describe(const FeatureSpec &spec)
 	       (spec.skin_filter ? "skin" : "noskin");
 }
 
-FeatureExtractor::FeatureExtractor(const FeatureSpec &spec) : spec_(spec) {}
+FeatureExtractor::FeatureExtractor(const FeatureSpec &spec, Kernels kernels)
+    : spec_(spec), kernels_(kernels),
+      // The patch from crops up to a 320x240 frame, enlarged from any smaller one; larger
+      // crops grow the buffers once.
+      blur_(cv::Size(320, 240)),
+      grey_resize_(cv::Size(320, 240), cv::Size(kPatchWidth, kPatchHeight), 1),
+      colour_resize_(cv::Size(320, 240), cv::Size(kPatchWidth, kPatchHeight), 3)
+{
+	grey_.create(kPatchHeight, kPatchWidth, CV_8UC1);
+	colour_.create(kPatchHeight, kPatchWidth, CV_8UC3);
+	skin_.create(kPatchHeight, kPatchWidth, CV_8UC1);
+}
+
+void FeatureExtractor::patch_of(const cv::Mat &crop, AreaResize &resize, cv::Mat &patch)
+{
+	const cv::Size size(kPatchWidth, kPatchHeight);
+	cv::Mat view;
+	if (kernels_ == Kernels::Fast && resize.resize(crop, size, 0, 0, view))
+		view.copyTo(patch);
+	else
+		cv::resize(crop, patch, size, 0, 0, cv::INTER_AREA);
+}
 
 bool FeatureExtractor::compute(const cv::Mat &bgr, const cv::Rect &box, float *out)
 {
@@ -125,29 +182,38 @@ bool FeatureExtractor::compute(const cv::Mat &bgr, const cv::Rect &box, float *o
 		return false;
 	}
 	const cv::Mat crop = bgr(clip);
-	const cv::Size patch(kPatchWidth, kPatchHeight);
+	const bool fast = kernels_ == Kernels::Fast;
 
 	cv::Mat grey = view_of(grey_full_, clip.size(), CV_8UC1);
-	cv::cvtColor(crop, grey, cv::COLOR_BGR2GRAY);
+	if (fast)
+		grey_of_bgr(crop, grey);
+	else
+		cv::cvtColor(crop, grey, cv::COLOR_BGR2GRAY);
 	const double sigma_x = antialias_sigma(double(clip.width) / kPatchWidth);
 	const double sigma_y = antialias_sigma(double(clip.height) / kPatchHeight);
 	if (sigma_x > 0.0 || sigma_y > 0.0) {
-		cv::Mat blurred = view_of(blurred_, clip.size(), CV_8UC1);
-		// ISOLATED: the view's neighbours in the buffer are stale pixels of
-		// earlier crops, not the image around this one.
-		cv::GaussianBlur(grey, blurred,
-				 cv::Size(kernel_size(sigma_x), kernel_size(sigma_y)), sigma_x,
-				 sigma_y, cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+		const cv::Size ksize(kernel_size(sigma_x), kernel_size(sigma_y));
+		cv::Mat blurred;
+		if (!fast || !blur_.blur(grey, blurred, ksize, sigma_x, sigma_y)) {
+			blurred = view_of(blurred_, clip.size(), CV_8UC1);
+			// ISOLATED: the view's neighbours in the buffer are stale pixels of
+			// earlier crops, not the image around this one.
+			cv::GaussianBlur(grey, blurred, ksize, sigma_x, sigma_y,
+					 cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+		}
 		grey = blurred;
 	}
-	cv::resize(grey, grey_, patch, 0, 0, cv::INTER_AREA);
+	patch_of(grey, grey_resize_, grey_);
 	lbp(grey_, spec_.lbp, codes_);
 
 	if (spec_.skin_filter) {
 		// The colour patch is not blurred: INTER_AREA averages each patch
 		// pixel's source pixels already, and the rule is per pixel.
-		cv::resize(crop, colour_, patch, 0, 0, cv::INTER_AREA);
-		skin_rule_into(colour_, ycrcb_, skin_);
+		patch_of(crop, colour_resize_, colour_);
+		if (fast)
+			skin_rule_into(colour_, skin_);
+		else
+			skin_rule_opencv(colour_, ycrcb_, skin_);
 	}
 	const bool filter = spec_.skin_filter;
 

@@ -601,7 +601,8 @@ std::unique_ptr<Tracker> Tracker::create(const Config &config, std::string *erro
 	if (!t->impl_->face.load(error))
 		return nullptr;
 	if (config.mode != Mode::T) {
-		t->impl_->detector = HandDetector::load(config.detection.model, error);
+		t->impl_->detector =
+			HandDetector::load(config.detection.model, error, config.kernels);
 		if (!t->impl_->detector)
 			return nullptr;
 	}

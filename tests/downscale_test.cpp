@@ -133,6 +133,30 @@ TEST(AreaResize, ThirdsByHand)
 	EXPECT_EQ(dst.at<uchar>(0, 1), 116);
 }
 
+TEST(AreaResize, EnlargingByHand)
+{
+	// 2 onto 4 (scale 0.5): output d starts at source floor(d / 2), and the part of its cell
+	// past that pixel's edge, (d + 1) - (floor(d / 2) + 1) * 2, is never above 0: each pixel
+	// is repeated. One row onto one keeps the rows' weights 2048 and 0.
+	AreaResize resize;
+	cv::Mat dst;
+	ASSERT_TRUE(resize.resize((cv::Mat_<uchar>(1, 2) << 10, 50), cv::Size(4, 1), 0, 0, dst));
+	EXPECT_EQ(cv::countNonZero(dst != (cv::Mat_<uchar>(1, 4) << 10, 10, 50, 50)), 0) << dst;
+	// 3 onto 4 (scale 0.75): outputs 1 and 2 take 2/3 and 1/3 of the next pixel, in 11-bit
+	// weights 683 + 1365 and 1365 + 683: 90 * 1365 / 2048 = 59.99 -> 60 and
+	// (90 * 1365 + 180 * 683) / 2048 = 120.01 -> 120; the last is the last pixel.
+	ASSERT_TRUE(
+		resize.resize((cv::Mat_<uchar>(1, 3) << 0, 90, 180), cv::Size(4, 1), 0, 0, dst));
+	EXPECT_EQ(cv::countNonZero(dst != (cv::Mat_<uchar>(1, 4) << 0, 60, 120, 180)), 0) << dst;
+	// The same vertically, in colour: each channel alike.
+	const cv::Mat column = (cv::Mat_<cv::Vec3b>(3, 1) << cv::Vec3b(0, 1, 2),
+				cv::Vec3b(90, 91, 92), cv::Vec3b(180, 181, 182));
+	ASSERT_TRUE(resize.resize(column, cv::Size(1, 4), 0, 0, dst));
+	ASSERT_EQ(dst.type(), CV_8UC3);
+	EXPECT_EQ(dst.at<cv::Vec3b>(1, 0), cv::Vec3b(60, 61, 62));
+	EXPECT_EQ(dst.at<cv::Vec3b>(3, 0), cv::Vec3b(180, 181, 182));
+}
+
 TEST(AreaResize, GrowsForALargerSourceAndRefusesWhatItCannotDo)
 {
 	AreaResize resize(cv::Size(10, 10));
@@ -141,13 +165,96 @@ TEST(AreaResize, GrowsForALargerSourceAndRefusesWhatItCannotDo)
 	ASSERT_TRUE(
 		resize.resize(cv::Mat(21, 10, CV_8U, cv::Scalar(1)), cv::Size(5, 5), 0, 0, dst));
 	EXPECT_EQ(cv::countNonZero(dst == 1), 25);
-	EXPECT_FALSE(resize.resize(cv::Mat(10, 10, CV_8UC3), cv::Size(5, 5), 0, 0, dst));
-	EXPECT_FALSE(resize.resize(cv::Mat(10, 10, CV_8U, cv::Scalar(1)), cv::Size(11, 5), 0, 0,
-				   dst)); // enlarging
+	// Enlarging, to more than reserved, in colour.
+	ASSERT_TRUE(resize.resize(cv::Mat(10, 10, CV_8UC3, cv::Scalar(7, 8, 9)), cv::Size(25, 11),
+				  0, 0, dst));
+	EXPECT_EQ(dst.size(), cv::Size(25, 11));
+	EXPECT_EQ(cv::norm(dst, cv::Mat(11, 25, CV_8UC3, cv::Scalar(7, 8, 9)), cv::NORM_INF), 0);
+	EXPECT_FALSE(resize.resize(cv::Mat(10, 10, CV_16UC1), cv::Size(5, 5), 0, 0, dst));
+	EXPECT_FALSE(resize.resize(cv::Mat(10, 10, CV_8UC4), cv::Size(5, 5), 0, 0, dst));
 	// A whole scale whose sides are not its multiples: OpenCV's block path, not ours.
+	dst = cv::Mat();
 	EXPECT_FALSE(
 		resize.resize(cv::Mat(11, 11, CV_8U, cv::Scalar(1)), cv::Size(), 0.5, 0.5, dst));
 	EXPECT_TRUE(dst.empty());
+}
+
+TEST(AreaResize, ReusesItsBuffersOnceGrown)
+{
+	AreaResize resize(cv::Size(120, 90), cv::Size(40, 30), 3);
+	cv::Mat dst;
+	cv::Mat big(90, 120, CV_8UC3, cv::Scalar(1, 2, 3)), small(20, 15, CV_8UC1, cv::Scalar(4));
+	ASSERT_TRUE(resize.resize(big, cv::Size(40, 30), 0, 0, dst));
+	const uchar *data = dst.data;
+	ASSERT_TRUE(resize.resize(small, cv::Size(40, 30), 0, 0, dst));
+	EXPECT_EQ(dst.data, data);
+	ASSERT_TRUE(resize.resize(big(cv::Rect(3, 4, 50, 21)), cv::Size(40, 30), 0, 0, dst));
+	EXPECT_EQ(dst.data, data);
+}
+
+// The detector's patch from crops of every kind: shrunk on both axes, enlarged on both, one of
+// each; grey and colour; sizes given and factors given; and whole scales of unequal factors.
+TEST(AreaResize, EqualsOpenCvsAreaResizeEnlargingAndInColourOnRealFrames)
+{
+	int frames = 0, compared = 0, enlarged = 0;
+	AreaResize resize;
+	cv::RNG rng(23);
+	const int trials = test::emulated() ? 36 : 120;
+	test::for_eval_frames({0, 40}, [&](const std::string &clip, int index, const cv::Mat &bgr) {
+		cv::Mat grey;
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		for (int trial = 0; trial < trials; ++trial) {
+			const cv::Mat &image = trial % 2 ? bgr : grey;
+			const int w = rng.uniform(1, std::min(image.cols, 160) + 1);
+			const int h = rng.uniform(1, std::min(image.rows, 120) + 1);
+			const cv::Rect r(rng.uniform(0, image.cols - w + 1),
+					 rng.uniform(0, image.rows - h + 1), w, h);
+			const cv::Mat view = image(r);
+			cv::Size size;
+			double fx = 0, fy = 0;
+			switch (trial % 6) {
+			case 0:
+			case 1:
+				size = cv::Size(40, 30);
+				break;
+			case 2:
+			case 3:
+				size = cv::Size(rng.uniform(1, 3 * w + 1),
+						rng.uniform(1, 3 * h + 1));
+				break;
+			case 4:
+				// whole factors, not the same on both axes
+				size = cv::Size(w, h);
+				for (int f = 4; f >= 1; --f)
+					if (w % f == 0)
+						size.width = w / f;
+				size.height = h % 2 == 0 ? h / 2 : h;
+				break;
+			default:
+				fx = rng.uniform(0.1, 3.0);
+				fy = rng.uniform(0.1, 3.0);
+				if (cvRound(w * fx) < 1 || cvRound(h * fy) < 1)
+					continue;
+			}
+			cv::Mat ours, theirs;
+			const bool done = resize.resize(view, size, fx, fy, ours);
+			cv::resize(view, theirs, size, fx, fy, cv::INTER_AREA);
+			if (!done)
+				continue; // whole factors off the multiples: only through fx, fy
+			ASSERT_EQ(ours.size(), theirs.size());
+			ASSERT_EQ(ours.type(), theirs.type());
+			ASSERT_EQ(cv::norm(ours, theirs, cv::NORM_INF), 0)
+				<< clip << " frame " << index << " " << r << " channels "
+				<< view.channels() << " onto " << ours.size();
+			++compared;
+			enlarged += ours.cols > w || ours.rows > h;
+		}
+		++frames;
+	});
+	if (frames == 0)
+		GTEST_SKIP() << "no eval clips under " << test::data_dir() << "/eval/clips";
+	EXPECT_GT(compared, frames * trials * 9 / 10);
+	EXPECT_GT(enlarged, frames * trials / 4);
 }
 
 // OpenCV's pixels, on real frames, for the scales the face stage and the learning stage use:

@@ -4,9 +4,12 @@
 // Cb = (B - Y) 0.564 + 128), LBP codes from the bit definitions in lbp.hpp.
 #include "handtrack/hand_features.hpp"
 
+#include "test_data.hpp"
+
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <random>
 #include <vector>
 
 using handtrack::FeatureExtractor;
@@ -129,6 +132,29 @@ TEST(HandFeaturesSkinRule, BoundsAreInclusive)
 	for (size_t i = 0; i < std::size(cases); ++i)
 		EXPECT_EQ(mask.at<uchar>(0, int(i)), cases[i].skin ? 255 : 0)
 			<< "case " << i << " BGR " << cases[i].bgr;
+}
+
+// Every colour there is, 4096 x 4096 pixels: our fixed-point rule against cvtColor and
+// inRange.
+TEST(HandFeaturesSkinRule, EveryColourEqualsOpenCvsConversionAndRange)
+{
+	cv::Mat bgr(4096, 4096, CV_8UC3);
+	for (int y = 0; y < bgr.rows; ++y) {
+		auto *row = bgr.ptr<cv::Vec3b>(y);
+		for (int x = 0; x < bgr.cols; ++x) {
+			const int i = y * bgr.cols + x;
+			row[x] = cv::Vec3b(uchar(i & 255), uchar((i >> 8) & 255), uchar(i >> 16));
+		}
+	}
+	cv::Mat ours, theirs;
+	handtrack::skin_rule_mask(bgr, ours);
+	handtrack::skin_rule_mask_opencv(bgr, theirs);
+	ASSERT_EQ(ours.type(), CV_8UC1);
+	EXPECT_EQ(cv::countNonZero(ours != theirs), 0);
+	// Not a vacuous rule: a sizeable share of colours is skin.
+	EXPECT_GT(cv::countNonZero(ours), 100000);
+	EXPECT_THROW(handtrack::skin_rule_mask(cv::Mat(2, 2, CV_8UC1), ours),
+		     std::invalid_argument);
 }
 
 // Every neighbour equals the centre, so every bit is set (s(x) = 1 for x >= 0):
@@ -302,4 +328,51 @@ TEST(HandFeaturesCompute, SteadyStateDoesNotReallocate)
 				<< handtrack::to_string(form) << " " << box;
 		}
 	}
+}
+
+// The fast kernels' features equal the reference's (OpenCV's calls), bit for bit, on real
+// frames: crops from 3 pixels a side to most of a frame, shrunk, enlarged and mixed, every
+// form, with and without the skin filter.
+TEST(HandFeaturesCompute, FastKernelsEqualOpenCvsOnRealFrames)
+{
+	using handtrack::Kernels;
+	int frames = 0, compared = 0;
+	std::mt19937 rng(29);
+	const int trials = handtrack::test::emulated() ? 15 : 60;
+	handtrack::test::for_eval_frames({0, 40}, [&](const std::string &clip, int index,
+						      const cv::Mat &full) {
+		cv::Mat bgr;
+		cv::resize(full, bgr, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
+		for (int trial = 0; trial < trials; ++trial) {
+			const FeatureSpec s =
+				spec(trial % 3 ? LbpVariant::Extended : LbpVariant::Original,
+				     FeatureForm(trial % 3), trial % 4 != 0);
+			FeatureExtractor fast(s, Kernels::Fast), reference(s, Kernels::Reference);
+			const int w = std::uniform_int_distribution<int>(3, 300)(rng);
+			const int h = std::uniform_int_distribution<int>(3, 220)(rng);
+			const cv::Rect box(
+				std::uniform_int_distribution<int>(-10, 320 - w / 2)(rng),
+				std::uniform_int_distribution<int>(-10, 240 - h / 2)(rng), w, h);
+			bool inside = false;
+			const std::vector<float> a = compute(fast, bgr, box, &inside);
+			const std::vector<float> b = compute(reference, bgr, box);
+			ASSERT_EQ(a, b) << clip << " frame " << index << " " << box << " "
+					<< handtrack::describe(s);
+			++compared;
+			if (!inside)
+				continue; // all zeros, no patch made
+			EXPECT_EQ(cv::countNonZero(fast.patch_grey() != reference.patch_grey()), 0)
+				<< clip << " frame " << index << " " << box;
+			if (s.skin_filter) {
+				EXPECT_EQ(cv::countNonZero(fast.patch_skin() !=
+							   reference.patch_skin()),
+					  0);
+			}
+		}
+		++frames;
+	});
+	if (frames == 0)
+		GTEST_SKIP() << "no eval clips under " << handtrack::test::data_dir()
+			     << "/eval/clips";
+	EXPECT_EQ(compared, frames * trials);
 }

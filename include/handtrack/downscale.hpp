@@ -24,23 +24,30 @@ bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool 
 // (as the tracker's processing_width does), or 0 when there is none.
 int whole_factor(cv::Size from, int to_width);
 
-// cv::resize(src, dst, dsize, fx, fy, INTER_AREA) of a grey image onto a smaller one, bit
-// for bit, for any scale, without the heap: OpenCV builds its tables of source spans and
-// weights on every call (two buffers and a thread-pool task). Each output pixel is the mean
-// of the source area it covers, the pixels cut by its edges weighted by the part covered; the
-// same float weights, sums in the same order and the same rounding as OpenCV 4.6. Its
-// buffers are sized for sources up to the size reserved, and grow (once) for a larger one.
+// cv::resize(src, dst, dsize, fx, fy, INTER_AREA) of a grey or BGR image, bit for bit, for
+// any scale, without the heap: OpenCV builds its tables of source spans and weights on every
+// call (two buffers and a thread-pool task). Three cases, as OpenCV has them:
+// - shrinking on both axes: each output pixel is the mean of the source area it covers, the
+//   pixels cut by its edges weighted by the part covered (the same float weights, sums in the
+//   same order and the same rounding as OpenCV 4.6);
+// - a whole factor on both axes: the block mean, rounded as OpenCV rounds it;
+// - enlarging on either axis: OpenCV emulates the area there by bilinear interpolation whose
+//   weight is the part of the output cell past a source pixel's edge, in 11-bit fixed point,
+//   its vertical pass rounding as its vector loop does (the scalar tail copies it).
+// Its buffers are sized for the sizes reserved, and grow (once) for larger ones.
 class AreaResize
 {
 public:
-	explicit AreaResize(cv::Size max_src = cv::Size());
-	void reserve(cv::Size max_src);
+	explicit AreaResize(cv::Size max_src = cv::Size(), cv::Size max_dst = cv::Size(),
+			    int channels = 1);
+	// Buffers for sources and destinations up to these sizes, of 1 or 3 channels.
+	void reserve(cv::Size max_src, cv::Size max_dst = cv::Size(), int channels = 1);
 
-	// src: CV_8UC1 (a view too). dsize 0x0: the size
-	// cv::resize computes from fx and fy. Each side of dsize must be at most src's. dst
-	// becomes a view of this object's output buffer, valid until the next call. Returns
-	// false, touching nothing, otherwise, and for a whole scale whose source sides are not
-	// multiples of it (OpenCV's separate block-mean path for those; rare).
+	// src: CV_8UC1 or CV_8UC3 (a view too). dsize 0x0: the size cv::resize computes from
+	// fx and fy. dst becomes a view of this object's output buffer, valid until the next
+	// call. Returns false, touching nothing, otherwise, and for a whole scale whose source
+	// sides are not multiples of it (OpenCV's separate partial-block path; only reachable
+	// through fx and fy).
 	bool resize(const cv::Mat &src, cv::Size dsize, double fx, double fy, cv::Mat &dst);
 
 private:
@@ -48,12 +55,22 @@ private:
 		int to, from; // destination and source index
 		float alpha;  // the part of the destination cell that source index covers
 	};
-	// OpenCV's tables for one axis; the number of entries.
+	// OpenCV's tables for one axis when shrinking; the number of entries.
 	static int weights(int src_size, int dst_size, double scale, Weight *out);
+	void shrink(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y);
+	void enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y);
+	// One source row through the horizontal pass of enlarge(), into 2048-scaled ints.
+	void enlarge_row(const uchar *in, int channels, int width, int *out) const;
 
-	cv::Size max_src_;
+	cv::Size max_src_, max_dst_;
+	int channels_ = 1;
 	std::vector<Weight> x_, y_;
 	std::vector<float> row_, sum_;
+	// enlarge(): per output column its source column and two weights, per output row the
+	// same, and the horizontal pass of the two source rows in use.
+	std::vector<int> column_, line_, taps_;
+	std::vector<short> column_weight_, line_weight_;
+	int limit_ = 0; // enlarge(): the first column whose right neighbour is off the image
 	cv::Mat out_;
 };
 

@@ -22,15 +22,17 @@ std::string default_model_path();
 class HandDetector
 {
 public:
-	// path empty = default_model_path(). Null with *error naming the file.
-	static std::unique_ptr<HandDetector> load(const std::string &path, std::string *error);
+	// path empty = default_model_path(). Null with *error naming the file. kernels: the
+	// feature extractor's (the same features either way).
+	static std::unique_ptr<HandDetector> load(const std::string &path, std::string *error,
+						  Kernels kernels = Kernels::Fast);
 
 	// box is grown by margin (a fraction of its size per side) and clipped.
 	float score(const cv::Mat &bgr, const cv::Rect &box, double margin = 0.0);
 	const HandClassifier &classifier() const { return *classifier_; }
 
 private:
-	HandDetector(std::unique_ptr<HandClassifier> classifier);
+	HandDetector(std::unique_ptr<HandClassifier> classifier, Kernels kernels);
 	std::unique_ptr<HandClassifier> classifier_;
 	FeatureExtractor features_;
 	std::vector<float> row_;

@@ -8,10 +8,15 @@
 // fixed colour rule on the resized colour patch (YCrCb, Cr in [133, 173] and
 // Cb in [77, 127], Chai and Ngan 1999), the same in training and in the
 // tracker, so a model sees the same features in both.
-// State: scratch images, allocated on first use at the fixed patch size; the
-// steady state allocates nothing. Cost: one resize, one 40x30 LBP, one pass.
+// State: the 40x30 scratch images, allocated at construction, and buffers for the
+// crop-sized ones, sized for crops of a 320x240 frame and grown (once) for larger
+// ones; the steady state allocates nothing. Cost: one grey conversion and blur of
+// the crop, two resizes, one 40x30 LBP, one pass.
 #pragma once
 
+#include "handtrack/config.hpp"
+#include "handtrack/downscale.hpp"
+#include "handtrack/gaussian_blur.hpp"
 #include "handtrack/lbp.hpp"
 
 #include <opencv2/core.hpp>
@@ -45,6 +50,8 @@ constexpr int kPatchHeight = 30;
 // The fixed skin colour rule above over a whole BGR image: mask 255 at skin.
 // Shared by the feature extractor and the dataset's skin-coloured negatives.
 void skin_rule_mask(const cv::Mat &bgr, cv::Mat &mask);
+// The same through cv::cvtColor and cv::inRange: the reference and the test oracle.
+void skin_rule_mask_opencv(const cv::Mat &bgr, cv::Mat &mask);
 
 // Length of the feature vector of a spec.
 int feature_length(const FeatureSpec &spec);
@@ -54,7 +61,10 @@ std::string describe(const FeatureSpec &spec);
 class FeatureExtractor
 {
 public:
-	explicit FeatureExtractor(const FeatureSpec &spec);
+	// kernels Fast: our bit-exact, heap-free versions of the OpenCV calls that Reference
+	// makes (the grey conversion, the blur, the INTER_AREA resizes, the colour rule), with
+	// those calls as the fallback for what ours refuse; the features are the same.
+	explicit FeatureExtractor(const FeatureSpec &spec, Kernels kernels = Kernels::Fast);
 	const FeatureSpec &spec() const { return spec_; }
 	int length() const { return feature_length(spec_); }
 
@@ -71,18 +81,23 @@ public:
 	const cv::Mat &patch_codes() const { return codes_; }
 	// Where each scratch image's pixels are, for the test that the steady
 	// state reuses them (a moved pointer is a reallocation).
-	std::array<const uchar *, 7> scratch_data() const
+	std::array<const uchar *, 5> scratch_data() const
 	{
-		return {colour_.data, grey_full_.data, blurred_.data, grey_.data,
-			ycrcb_.data,  skin_.data,      codes_.data};
+		return {colour_.data, grey_full_.data, grey_.data, skin_.data, codes_.data};
 	}
 
 private:
+	// patch: crop resized to the 40x30 patch with INTER_AREA.
+	void patch_of(const cv::Mat &crop, AreaResize &resize, cv::Mat &patch);
+
 	FeatureSpec spec_;
-	// grey_full_ and blurred_ are capacity buffers for the crop-sized
-	// images: each call uses a top-left view of them, so they grow only when
-	// a crop is larger than any before. The others are 40x30.
+	Kernels kernels_;
+	// grey_full_ and blurred_ (the reference's) are capacity buffers for the crop-sized
+	// images: each call uses a top-left view of them, so they grow only when a crop is
+	// larger than any before. The others are 40x30.
 	cv::Mat colour_, grey_full_, blurred_, grey_, ycrcb_, skin_, codes_;
+	ExactGaussianBlur blur_;
+	AreaResize grey_resize_, colour_resize_;
 };
 
 } // namespace handtrack
