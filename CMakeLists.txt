@@ -259,6 +259,16 @@ if(NOT HANDTRACK_SANITIZE)
 			COMMAND handtrack_allocations --frames 1000 --warmup 100 --threads 1
 				--modes T,DT,DTL --kernels fast
 				--require-zero resize,colour,face,skin,background,clusters,hands)
+		# The same on real footage (a signer, face and both hands: the synthetic scene
+		# never meets some of the paths, nor their high-water marks), skipped without
+		# the shared data.
+		add_test(NAME Allocations.RealClipMakesNone
+			COMMAND sh -c "clip=\"\${HANDTRACK_DATA:-${CMAKE_SOURCE_DIR}/../shared/data}/eval/clips/slp_test_video.mp4\"; \
+				if [ ! -f \"\$clip\" ]; then echo \"skipped: no \$clip\"; exit 77; fi; \
+				exec \"$<TARGET_FILE:handtrack_allocations>\" --frames 300 --warmup 100 \
+				--threads 1 --size 320x240 --clip \"\$clip\" --modes T,DT,DTL --kernels fast \
+				--require-zero resize,colour,face,skin,background,clusters,hands")
+		set_tests_properties(Allocations.RealClipMakesNone PROPERTIES SKIP_RETURN_CODE 77)
 	endif()
 	if(HANDTRACK_TESTS)
 		# Sift allocates nothing after construction (tests/sift_allocations.cpp): counted

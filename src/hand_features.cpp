@@ -154,6 +154,7 @@ FeatureExtractor::FeatureExtractor(const FeatureSpec &spec, Kernels kernels)
       grey_resize_(cv::Size(320, 240), cv::Size(kPatchWidth, kPatchHeight), 1),
       colour_resize_(cv::Size(320, 240), cv::Size(kPatchWidth, kPatchHeight), 3)
 {
+	grey_full_.create(240, 320, CV_8UC1);
 	grey_.create(kPatchHeight, kPatchWidth, CV_8UC1);
 	colour_.create(kPatchHeight, kPatchWidth, CV_8UC3);
 	skin_.create(kPatchHeight, kPatchWidth, CV_8UC1);

@@ -25,6 +25,8 @@ HandLearner::HandLearner(const LearningConfig &config, Kernels kernels)
 	p.max_features = config.sift_features;
 	p.contrast_threshold = config.sift_contrast;
 	own_sift_ = std::make_unique<Sift>(p, cv::Size(config.max_region, config.max_region));
+	// Regions of a 320x240 frame shrunk to max_region; a larger one grows the buffers once.
+	area_resize_.reserve(cv::Size(320, 240), cv::Size(config.max_region, config.max_region));
 	// Everything a frame fills, at its largest: the regions a frame can ask about (each
 	// hand's own and its candidates'), their keypoints, the lookups' answers.
 	const size_t cap = size_t(own_sift_->capacity());

@@ -15,6 +15,7 @@ namespace handtrack
 HandTracker::HandTracker(const TrackingConfig &config, Kernels kernels)
     : config_(config), kernels_(kernels)
 {
+	usable_.reserve(64);
 }
 
 void HandTracker::reset()
@@ -169,7 +170,8 @@ void HandTracker::start_by_face_sides(const cv::Mat &labels, const std::vector<C
 				      const FaceZone *face, const std::vector<int> *moving,
 				      const std::vector<float> *hand_scores)
 {
-	std::vector<int> usable;
+	std::vector<int> &usable = usable_;
+	usable.clear();
 	for (int ci : candidates) {
 		const Ellipse &e = clusters[ci].ellipse;
 		if (face) {

@@ -48,6 +48,15 @@ struct Tracker::Impl {
 								cv::Size(2 * r + 1, 2 * r + 1));
 		if (c.kernels == Kernels::Fast && r > 0)
 			fill = std::make_unique<Morphology>(fill_kernel);
+		// The per-cluster lists, past any real frame's count of clusters (the eval clips'
+		// frames have at most a few dozen): a frame with more grows them, once.
+		constexpr size_t clusters_reserved = 64;
+		for (std::vector<int> *v :
+		     {&pool, &votes, &candidates, &moving, &hand_votes[0], &hand_votes[1]})
+			v->reserve(clusters_reserved);
+		found.reserve(clusters_reserved);
+		init_found.reserve(clusters_reserved);
+		hand_scores.reserve(clusters_reserved);
 	}
 
 	Config config;
@@ -73,7 +82,7 @@ struct Tracker::Impl {
 	std::unique_ptr<ColourBinner> binner; // fast kernels
 	std::vector<std::int32_t> bin_counts;
 	cv::Mat bins;
-	cv::Mat grey, hsv, repair_mask, zone_mask, motion, init_labels;
+	cv::Mat grey, hsv, repair_mask, zone_mask, outside_zone, motion, init_labels;
 	std::vector<Cluster> init_found;
 	std::vector<int> candidates, moving;
 	cv::Mat raw_foreground;
@@ -95,9 +104,8 @@ struct Tracker::Impl {
 	// mask |= NOT face zone: outside the zone, skin alone counts.
 	void or_outside_zone(cv::Mat &mask)
 	{
-		cv::Mat outside;
-		cv::bitwise_not(zone_mask, outside);
-		cv::bitwise_or(mask, outside, mask);
+		cv::bitwise_not(zone_mask, outside_zone);
+		cv::bitwise_or(mask, outside_zone, mask);
 	}
 	const cv::Mat *source_frame = nullptr; // this frame before resizing
 	double source_scale = 1.0;             // processing pixels per source pixel

@@ -117,6 +117,7 @@ private:
 	std::array<Hand, 2> hands_;
 	std::vector<cv::Point> scratch_;
 	std::vector<int> hull_work_;
+	std::vector<int> usable_; // start_by_face_sides(): the candidates it may start from
 };
 
 } // namespace handtrack
