@@ -276,14 +276,15 @@ void AreaResize::enlarge_row(const uchar *in, int cn, int width, int *out) const
 	}
 }
 
-void AreaResize::enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y)
+void AreaResize::enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y,
+			 double inv_x, double inv_y)
 {
 	const int cn = src.channels(), width = dst.cols, elements = width * cn;
 	limit_ = width;
 	for (int d = 0; d < width; ++d) {
 		int s;
 		float f;
-		area_bilinear_tap(d, scale_x, 1.0 / scale_x, s, f);
+		area_bilinear_tap(d, scale_x, inv_x, s, f);
 		if (s + 1 >= src.cols) {
 			limit_ = std::min(limit_, d);
 			if (s >= src.cols - 1) {
@@ -298,7 +299,7 @@ void AreaResize::enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, doubl
 	// weights.
 	for (int d = 0; d < dst.rows; ++d) {
 		float f;
-		area_bilinear_tap(d, scale_y, 1.0 / scale_y, line_[size_t(d)], f);
+		area_bilinear_tap(d, scale_y, inv_y, line_[size_t(d)], f);
 		fixed_weights(f, &line_weight_[size_t(2 * d)]);
 	}
 	int *upper = taps_.data(), *lower = upper + elements;
@@ -368,7 +369,7 @@ bool AreaResize::resize(const cv::Mat &src, cv::Size dsize, double fx, double fy
 	else if (shrinking)
 		shrink(src, dst, scale_x, scale_y);
 	else
-		enlarge(src, dst, scale_x, scale_y);
+		enlarge(src, dst, scale_x, scale_y, inv_x, inv_y);
 	return true;
 }
 

@@ -58,7 +58,10 @@ private:
 	// OpenCV's tables for one axis when shrinking; the number of entries.
 	static int weights(int src_size, int dst_size, double scale, Weight *out);
 	void shrink(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y);
-	void enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y);
+	// inv_x, inv_y: the scales as given (or as the sizes make them); scale_x, scale_y their
+	// inverses, both as OpenCV uses them.
+	void enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y, double inv_x,
+		     double inv_y);
 	// One source row through the horizontal pass of enlarge(), into 2048-scaled ints.
 	void enlarge_row(const uchar *in, int channels, int width, int *out) const;
 
