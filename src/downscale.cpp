@@ -259,12 +259,12 @@ void fixed_weights(float f, short *out)
 
 } // namespace
 
-void AreaResize::enlarge_row(const uchar *in, int cn, int width, int *out) const
+void AreaResize::enlarge_row(const uchar *in, int cn, int width, int limit, int *out) const
 {
 	for (int d = 0; d < width; ++d) {
 		const uchar *p = in + column_[size_t(d)] * cn;
 		int *o = out + d * cn;
-		if (d < limit_) {
+		if (d < limit) {
 			const int a0 = column_weight_[size_t(2 * d)],
 				  a1 = column_weight_[size_t(2 * d + 1)];
 			for (int c = 0; c < cn; ++c)
@@ -280,13 +280,13 @@ void AreaResize::enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, doubl
 			 double inv_x, double inv_y)
 {
 	const int cn = src.channels(), width = dst.cols, elements = width * cn;
-	limit_ = width;
+	int limit = width; // the first column whose right neighbour is off the image
 	for (int d = 0; d < width; ++d) {
 		int s;
 		float f;
 		area_bilinear_tap(d, scale_x, inv_x, s, f);
 		if (s + 1 >= src.cols) {
-			limit_ = std::min(limit_, d);
+			limit = std::min(limit, d);
 			if (s >= src.cols - 1) {
 				f = 0.0f;
 				s = src.cols - 1;
@@ -312,11 +312,11 @@ void AreaResize::enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, doubl
 			std::swap(have_upper, have_lower);
 		}
 		if (r0 != have_upper) {
-			enlarge_row(src.ptr<uchar>(r0), cn, width, upper);
+			enlarge_row(src.ptr<uchar>(r0), cn, width, limit, upper);
 			have_upper = r0;
 		}
 		if (r1 != have_lower) {
-			enlarge_row(src.ptr<uchar>(r1), cn, width, lower);
+			enlarge_row(src.ptr<uchar>(r1), cn, width, limit, lower);
 			have_lower = r1;
 		}
 		const int b0 = line_weight_[size_t(2 * y)], b1 = line_weight_[size_t(2 * y + 1)];

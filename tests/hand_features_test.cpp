@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -330,9 +331,35 @@ TEST(HandFeaturesCompute, SteadyStateDoesNotReallocate)
 	}
 }
 
+// The 40x30 grey and skin patches of box, composed here from OpenCV's calls and the header's
+// stated blur (sigma 0.5 sqrt(s^2 - 1) per downscaled axis, +-3 sigma), independently of
+// either kernel set of the extractor.
+static void opencv_patches(const cv::Mat &bgr, const cv::Rect &box, cv::Mat &grey_patch,
+			   cv::Mat &skin_patch)
+{
+	const cv::Mat crop = bgr(box & cv::Rect(0, 0, bgr.cols, bgr.rows));
+	auto sigma = [](double s) { return s > 1.0 ? 0.5 * std::sqrt(s * s - 1.0) : 0.0; };
+	auto side = [](double g) { return g > 0.0 ? 2 * int(std::ceil(3.0 * g)) + 1 : 1; };
+	const double sx = sigma(crop.cols / double(handtrack::kPatchWidth));
+	const double sy = sigma(crop.rows / double(handtrack::kPatchHeight));
+	cv::Mat grey, blurred;
+	cv::cvtColor(crop, grey, cv::COLOR_BGR2GRAY);
+	if (sx > 0.0 || sy > 0.0)
+		cv::GaussianBlur(grey, blurred, cv::Size(side(sx), side(sy)), sx, sy,
+				 cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+	else
+		blurred = grey;
+	const cv::Size patch(handtrack::kPatchWidth, handtrack::kPatchHeight);
+	cv::resize(blurred, grey_patch, patch, 0, 0, cv::INTER_AREA);
+	cv::Mat colour;
+	cv::resize(crop, colour, patch, 0, 0, cv::INTER_AREA);
+	handtrack::skin_rule_mask_opencv(colour, skin_patch);
+}
+
 // The fast kernels' features equal the reference's (OpenCV's calls), bit for bit, on real
 // frames: crops from 3 pixels a side to most of a frame, shrunk, enlarged and mixed, every
-// form, with and without the skin filter.
+// form, with and without the skin filter. The patches also equal OpenCV's calls composed in
+// the test, so that neither kernel set can drift with the other.
 TEST(HandFeaturesCompute, FastKernelsEqualOpenCvsOnRealFrames)
 {
 	using handtrack::Kernels;
@@ -367,6 +394,14 @@ TEST(HandFeaturesCompute, FastKernelsEqualOpenCvsOnRealFrames)
 				EXPECT_EQ(cv::countNonZero(fast.patch_skin() !=
 							   reference.patch_skin()),
 					  0);
+			}
+			cv::Mat grey_patch, skin_patch;
+			opencv_patches(bgr, box, grey_patch, skin_patch);
+			EXPECT_EQ(cv::countNonZero(fast.patch_grey() != grey_patch), 0)
+				<< clip << " frame " << index << " " << box << " (OpenCV composed)";
+			if (s.skin_filter) {
+				EXPECT_EQ(cv::countNonZero(fast.patch_skin() != skin_patch), 0)
+					<< clip << " frame " << index << " " << box;
 			}
 		}
 		++frames;

@@ -62,8 +62,9 @@ private:
 	// inverses, both as OpenCV uses them.
 	void enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y, double inv_x,
 		     double inv_y);
-	// One source row through the horizontal pass of enlarge(), into 2048-scaled ints.
-	void enlarge_row(const uchar *in, int channels, int width, int *out) const;
+	// One source row through the horizontal pass of enlarge(), into 2048-scaled ints; from
+	// column limit on, the last source pixel alone.
+	void enlarge_row(const uchar *in, int channels, int width, int limit, int *out) const;
 
 	cv::Size max_src_, max_dst_;
 	int channels_ = 1;
@@ -73,7 +74,6 @@ private:
 	// same, and the horizontal pass of the two source rows in use.
 	std::vector<int> column_, line_, taps_;
 	std::vector<short> column_weight_, line_weight_;
-	int limit_ = 0; // enlarge(): the first column whose right neighbour is off the image
 	cv::Mat out_;
 };
 
