@@ -8,12 +8,12 @@
 namespace handtrack
 {
 
-FaceDetector::FaceDetector(const FaceConfig &config, bool search_around_face)
+FaceDetector::FaceDetector(const FaceConfig &config, bool search_around_face, RowPool *pool)
     : config_(config),
       search_around_face_(search_around_face &&
 			  (config.search_margin_widths > 0 || config.local_size_ratio < 1.6 ||
 			   config.local_face_px > 0 || config.local_interval > 1)),
-      own_cascade_(search_around_face)
+      own_cascade_(search_around_face), pool_(pool)
 {
 	// Room for a few faces' rectangles, so that the output does not grow in steady state.
 	faces_.reserve(16);
@@ -112,7 +112,7 @@ std::optional<cv::Rect> FaceDetector::detect(const cv::Mat &grey)
 	if (room && view.cols >= min_size.width && view.rows >= min_size.height) {
 		if (own_cascade_)
 			fast_cascade_.detect(view, faces_, config_.scale_factor,
-					     config_.min_neighbors, min_size, max_size);
+					     config_.min_neighbors, min_size, max_size, pool_);
 		else
 			cascade_.detectMultiScale(view, faces_, config_.scale_factor,
 						  config_.min_neighbors, 0, min_size, max_size);

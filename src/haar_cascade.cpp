@@ -5,6 +5,7 @@
 #include <opencv2/core/persistence.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <cfloat>
 #include <cmath>
 #include <cstring>
@@ -18,9 +19,14 @@ namespace handtrack
 namespace simd
 {
 // src/simd/haar_avx2.cpp: the windows [0, returned) of n, a multiple of 8.
-std::size_t haar_stump_avx2(const std::int32_t *sum, const int *offset, const float *norm,
+std::size_t haar_stump_avx2(const std::int32_t *sum, const int *offset, int step, const float *norm,
 			    double *t, std::size_t n, const int (*o)[4], const float *weight,
 			    bool three, float threshold, float left, float right);
+// The same for a row of windows, window j at row + j * step (step 1 or 2), loaded rather
+// than gathered.
+std::size_t haar_stump_row_avx2(const std::int32_t *row, int step, const float *norm, double *t,
+				std::size_t n, const int (*o)[4], const float *weight, bool three,
+				float threshold, float left, float right);
 } // namespace simd
 
 namespace
@@ -266,33 +272,41 @@ void HaarCascade::set_stride(int stride)
 
 void HaarCascade::reserve(cv::Size max_size)
 {
+	if (workers_.empty())
+		workers_.resize(1);
 	if (max_size.width <= capacity_.width && max_size.height <= capacity_.height)
 		return;
 	capacity_.width = std::max(capacity_.width, max_size.width);
 	capacity_.height = std::max(capacity_.height, max_size.height);
-	const std::size_t w = std::size_t(capacity_.width), h = std::size_t(capacity_.height);
-	scaled_.resize(w * h);
-	rows_.resize(2 * w);
-	x_offset_.resize(w);
-	x_coeff_.resize(w);
-	sum_.resize((w + 1) * (h + 1));
-	sq_.resize((w + 1) * (h + 1));
-	const std::size_t bands = std::max<std::size_t>(band_live_.size(), 1);
-	band_live_.resize(bands);
-	band_first_row_.resize(bands);
-	norm_row_.resize(bands * w);
-	stage0_row_.resize(bands * w);
-	gate_row_.resize(bands * w);
-	row_offset_.resize(bands * w);
+	for (Worker &w : workers_)
+		size_worker(w);
+	if (!stumps_.empty())
+		set_stride(capacity_.width + 1);
+	scales_.reserve(256);
+}
+
+void HaarCascade::size_worker(Worker &w) const
+{
+	const std::size_t cw = std::size_t(capacity_.width), ch = std::size_t(capacity_.height);
+	w.scaled.resize(cw * ch);
+	w.rows.resize(2 * cw);
+	w.x_offset.resize(cw);
+	w.x_coeff.resize(cw);
+	// A row of windows at step 2 is loaded 16 corners at a time, the last one past the
+	// last window's: room for it past the last row.
+	w.sum.resize((cw + 1) * (ch + 1) + 16);
+	w.sq.resize((cw + 1) * (ch + 1));
+	w.norm_row.resize(cw);
+	w.stage0_row.resize(cw);
+	w.gate_row.resize(cw);
 	// Windows of one scale: at most every other position both ways below a factor of 2,
 	// and every position of an image at most half as large from 2 on.
-	const std::size_t windows = (w / 2 + 1) * (h / 2 + 1);
-	live_offset_.resize(windows);
-	live_norm_.resize(windows);
-	live_sum_.resize(windows);
-	if (!stumps_.empty())
-		set_stride(int(w) + 1);
-	scales_.reserve(256);
+	// (And up to 7 more, later_stages' groups of eight.)
+	const std::size_t windows = (cw / 2 + 1) * (ch / 2 + 1) + 7;
+	w.live_offset.resize(windows);
+	w.live_norm.resize(windows);
+	w.live_sum.resize(windows);
+	w.found.reserve(bound_);
 }
 
 namespace
@@ -312,19 +326,37 @@ inline float stump_value(const std::int32_t *sum, const int (&o)[3][4], const fl
 } // namespace
 
 // t[j] += the stump's leaf for window j (at sum + offset[j]), j in [0, n).
-void HaarCascade::stump_over(const std::int32_t *sum, const int *offset, const float *norm,
-			     double *t, std::size_t n, const Node &nd) const
+void HaarCascade::stump_over(const std::int32_t *sum, const int *offset, int step,
+			     const float *norm, double *t, std::size_t n, const Node &nd) const
 {
 	const Node node = nd;
 	std::size_t j = 0;
 #if defined(HANDTRACK_HAAR_AVX2)
 	if (avx2_)
-		j = simd::haar_stump_avx2(sum, offset, norm, t, n, node.o, node.weight, node.three,
-					  node.threshold, node.left, node.right);
+		j = simd::haar_stump_avx2(sum, offset, step, norm, t, n, node.o, node.weight,
+					  node.three, node.threshold, node.left, node.right);
 #endif
 	for (; j < n; ++j)
 		t[j] += stump_value(sum + offset[j], node.o, node.weight, node.three, norm[j]) <
 					node.threshold
+				? node.left
+				: node.right;
+}
+
+// The same over a row of n windows, window j at row + j * step (step 1 or 2).
+void HaarCascade::stump_row(const std::int32_t *row, int step, const float *norm, double *t,
+			    std::size_t n, const Node &nd) const
+{
+	const Node node = nd;
+	std::size_t j = 0;
+#if defined(HANDTRACK_HAAR_AVX2)
+	if (avx2_)
+		j = simd::haar_stump_row_avx2(row, step, norm, t, n, node.o, node.weight,
+					      node.three, node.threshold, node.left, node.right);
+#endif
+	for (; j < n; ++j)
+		t[j] += stump_value(row + j * std::size_t(step), node.o, node.weight, node.three,
+				    norm[j]) < node.threshold
 				? node.left
 				: node.right;
 }
@@ -342,15 +374,23 @@ bool HaarCascade::simd_available()
 // and its scan did not skip), a stage at a time over all of them: each window's sum runs
 // over its stumps in order as in OpenCV, and the windows keep their order. Returns how
 // many every stage accepts, left at the front of the lists.
-std::size_t HaarCascade::later_stages(const std::int32_t *sum, int *offset, float *norm, double *t,
-				      std::size_t live) const
+std::size_t HaarCascade::later_stages(const std::int32_t *sum, int step, int *offset, float *norm,
+				      double *t, std::size_t live) const
 {
 	for (std::size_t si = 1; si < stages_.size() && live > 0; ++si) {
 		const Stage &stage = stages_[si];
-		std::fill(t, t + live, 0.0);
+		// With the vector stumps, the lists run on to whole groups of eight with copies
+		// of a live window (its sums unused), so that no stump ends in a scalar tail.
+		std::size_t lanes = live;
+		if (avx2_) {
+			lanes = (live + 7) / 8 * 8;
+			std::fill(offset + live, offset + lanes, offset[0]);
+			std::fill(norm + live, norm + lanes, norm[0]);
+		}
+		std::fill(t, t + lanes, 0.0);
 		for (const Node *nd = nodes_.data() + stage.first, *end = nd + stage.count;
 		     nd != end; ++nd)
-			stump_over(sum, offset, norm, t, live, *nd);
+			stump_over(sum, offset, step, norm, t, lanes, *nd);
 		std::size_t kept = 0;
 		for (std::size_t j = 0; j < live; ++j)
 			if (!(t[j] < stage.threshold)) {
@@ -375,17 +415,10 @@ void HaarCascade::detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double
 	if (image.width < window_.width || image.height < window_.height)
 		return;
 	reserve(image);
-	const int bands = pool ? std::max(pool->threads(), 1) : 1;
-	if (band_live_.size() < std::size_t(bands)) {
-		band_live_.resize(std::size_t(bands));
-		band_first_row_.resize(std::size_t(bands));
-	}
-	const std::size_t row_scratch = std::size_t(bands) * std::size_t(capacity_.width);
-	if (norm_row_.size() < row_scratch) {
-		norm_row_.resize(row_scratch);
-		stage0_row_.resize(row_scratch);
-		gate_row_.resize(row_scratch);
-		row_offset_.resize(row_scratch);
+	const int threads = pool ? std::max(pool->threads(), 1) : 1;
+	while (workers_.size() < std::size_t(threads)) {
+		workers_.emplace_back();
+		size_worker(workers_.back());
 	}
 
 	// The factors as OpenCV lists them: double products, kept as float; those whose
@@ -424,13 +457,18 @@ void HaarCascade::detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double
 			past_max = true;
 		if (past_max || win.width < min_size.width || win.height < min_size.height)
 			continue;
-		scales_.push_back(f);
+		scales_.push_back(Scale{f, {}, 0, 0, 0, 0});
 	}
 	if (scales_.empty() && listed > 0)
-		scales_.push_back(nearest_factor);
+		scales_.push_back(Scale{nearest_factor, {}, 0, 0, 0, 0});
+	if (scales_.empty())
+		return;
 	// The bound over every factor at the capacity holds for any smaller image at this
-	// scale factor, so a later call does not grow these.
+	// scale factor, so a later call does not grow these. Any worker may find them all.
 	if (candidates_.capacity() < bound) {
+		bound_ = std::max(bound_, bound);
+		for (Worker &w : workers_)
+			w.found.reserve(bound);
 		candidates_.reserve(bound);
 		parent_.reserve(bound);
 		rank_.reserve(bound);
@@ -438,41 +476,73 @@ void HaarCascade::detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double
 		count_.reserve(bound);
 		totals_.reserve(bound);
 	}
-	candidates_.clear();
 
 	// OpenCV cuts each scale's rows into stripes, as many as the first scale's windows
 	// across / 32, and the stripes together may end short of the last row of windows: the
 	// scan stops where they end.
-	const int first_width = cvRound(image.width / scales_[0]) + 1 - window_.width;
+	const int first_width = cvRound(image.width / scales_[0].factor) + 1 - window_.width;
 	const int stripes = cvCeil(std::max(first_width, 0) / 32.);
-	for (std::size_t i = 0; i < scales_.size(); ++i) {
-		const float f = scales_[i];
-		const cv::Size scaled(cvRound(image.width / f), cvRound(image.height / f));
-		const int step = f >= 2 ? 1 : 2;
-		const int rows = std::max(scaled.height + 1 - window_.height, 0);
+	std::size_t kept = 0;
+	for (Scale s : scales_) {
+		s.size =
+			cv::Size(cvRound(image.width / s.factor), cvRound(image.height / s.factor));
+		const int step = s.factor >= 2 ? 1 : 2;
+		const int rows = std::max(s.size.height + 1 - window_.height, 0);
 		const int stripe =
 			stripes > 0 ? std::max((rows / step + stripes - 1) / stripes, 1) * step : 0;
-		const int row_end = std::min(stripes * stripe, rows);
-		if (row_end <= 0)
-			continue;
-		linear_exact_resize(grey, scaled, scaled_.data(), rows_.data(), x_offset_.data(),
-				    x_coeff_.data());
-		scan(f, scaled, row_end, pool);
+		s.row_end = std::min(stripes * stripe, rows);
+		if (s.row_end > 0)
+			scales_[kept++] = s;
+	}
+	scales_.resize(kept);
+
+	for (Worker &w : workers_)
+		w.found.clear();
+	const int n = int(scales_.size());
+	if (threads == 1 || n < 2) {
+		for (Scale &s : scales_) {
+			s.worker = 0;
+			scan_scale(workers_[0], grey, s);
+		}
+	} else {
+		// Largest first, each band taking the next scale as it finishes one: the scales'
+		// costs differ too much for fixed shares.
+		std::atomic<int> next{0};
+		auto body = [&](int band, int, int) {
+			for (int i; (i = next.fetch_add(1, std::memory_order_relaxed)) < n;) {
+				scales_[std::size_t(i)].worker = band;
+				scan_scale(workers_[std::size_t(band)], grey,
+					   scales_[std::size_t(i)]);
+			}
+		};
+		pool->run(threads, body);
+	}
+	// Scale after scale, each in row-major order: OpenCV's one-thread order.
+	candidates_.clear();
+	for (const Scale &s : scales_) {
+		const auto first =
+			workers_[std::size_t(s.worker)].found.begin() + std::ptrdiff_t(s.first);
+		candidates_.insert(candidates_.end(), first, first + std::ptrdiff_t(s.count));
 	}
 	group(min_neighbors, image, out);
 }
 
-int HaarCascade::scan(float scale, cv::Size scaled, int row_end, RowPool *pool)
+// One scale: the image resized, its integral images, then the rows of windows through the
+// variance gate and the first stage a row at a time, and the later stages over the windows
+// still in. Appends those that pass every stage to w.found.
+void HaarCascade::scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const
 {
-	const int w = scaled.width, h = scaled.height, stride = stride_;
+	linear_exact_resize(grey, scale.size, w.scaled.data(), w.rows.data(), w.x_offset.data(),
+			    w.x_coeff.data());
+	const int iw = scale.size.width, ih = scale.size.height, stride = stride_;
 	// Integral images of the scaled image, rows of stride_; the squares in 32 bits
 	// wrap as OpenCV's CV_32S square sums do, and a window's difference comes out exact.
-	std::int32_t *sum = sum_.data();
-	std::uint32_t *sq = sq_.data();
-	std::fill(sum, sum + w + 1, 0);
-	std::fill(sq, sq + w + 1, 0u);
-	for (int y = 0; y < h; ++y) {
-		const std::uint8_t *p = scaled_.data() + std::size_t(y) * w;
+	std::int32_t *sum = w.sum.data();
+	std::uint32_t *sq = w.sq.data();
+	std::fill(sum, sum + iw + 1, 0);
+	std::fill(sq, sq + iw + 1, 0u);
+	for (int y = 0; y < ih; ++y) {
+		const std::uint8_t *p = w.scaled.data() + std::size_t(y) * iw;
 		const std::int32_t *sa = sum + std::size_t(y) * stride;
 		const std::uint32_t *qa = sq + std::size_t(y) * stride;
 		std::int32_t *sb = sum + std::size_t(y + 1) * stride;
@@ -481,7 +551,7 @@ int HaarCascade::scan(float scale, cv::Size scaled, int row_end, RowPool *pool)
 		std::uint32_t rq = 0;
 		sb[0] = 0;
 		qb[0] = 0;
-		for (int x = 0; x < w; ++x) {
+		for (int x = 0; x < iw; ++x) {
 			const std::uint32_t v = p[x];
 			rs += std::int32_t(v);
 			rq += v * v;
@@ -489,61 +559,18 @@ int HaarCascade::scan(float scale, cv::Size scaled, int row_end, RowPool *pool)
 			qb[x + 1] = qa[x + 1] + rq;
 		}
 	}
-	Scan sc;
-	sc.ww = std::max(w + 1 - window_.width, 0);
-	sc.step = scale >= 2 ? 1 : 2;
-	sc.windows = (sc.ww + sc.step - 1) / sc.step;
-	const int y_end = std::min(std::max(h + 1 - window_.height, 0), row_end);
-	const int rows = (y_end + sc.step - 1) / sc.step;
-	const int bands =
-		pool && pool->threads() > 1 && rows >= 2 * pool->threads() ? pool->threads() : 1;
-	if (bands == 1) {
-		band_live_[0] = scan_band(sc, 0, 0, rows);
-	} else {
-		auto body = [&](int band, int begin, int end) {
-			band_live_[std::size_t(band)] = scan_band(sc, band, begin, end);
-		};
-		pool->run(rows, body);
-	}
-	// Bands in order, each in row-major order: OpenCV's one-thread order.
-	const cv::Size win(cvRound(window_.width * scale), cvRound(window_.height * scale));
-	int found = 0;
-	for (int b = 0; b < bands; ++b) {
-		const std::size_t first =
-			std::size_t(band_first_row_[std::size_t(b)]) * std::size_t(sc.windows);
-		for (std::size_t j = 0; j < band_live_[std::size_t(b)]; ++j) {
-			const int o = live_offset_[first + j];
-			const int x = o % stride, y = o / stride;
-			candidates_.emplace_back(cvRound(x * scale), cvRound(y * scale), win.width,
-						 win.height);
-		}
-		found += int(band_live_[std::size_t(b)]);
-	}
-	return found;
-}
-
-// Rows [begin, end) of windows (in steps) of one scale: the gate and first stage row by row,
-// then the later stages over the band's live windows, kept in the band's slice of the live
-// lists (from its first row's first window on). Returns how many pass every stage.
-std::size_t HaarCascade::scan_band(const Scan &sc, int band, int begin, int end)
-{
-	const int stride = stride_, step = sc.step, windows = sc.windows;
-	band_first_row_[std::size_t(band)] = begin;
-	const std::size_t first_slot = std::size_t(begin) * std::size_t(windows);
-	const std::size_t row_slot = std::size_t(band) * std::size_t(capacity_.width);
-	float *norm = norm_row_.data() + row_slot;
-	double *t0 = stage0_row_.data() + row_slot;
-	std::uint8_t *gate = gate_row_.data() + row_slot;
-	int *row_offset = row_offset_.data() + row_slot;
-	int *live_offset = live_offset_.data() + first_slot;
-	float *live_norm = live_norm_.data() + first_slot;
-	const std::int32_t *sum = sum_.data();
-	const std::uint32_t *sq = sq_.data();
+	const int step = scale.factor >= 2 ? 1 : 2;
+	const int windows = (std::max(iw + 1 - window_.width, 0) + step - 1) / step;
+	const int y_end = std::min(std::max(ih + 1 - window_.height, 0), scale.row_end);
+	float *norm = w.norm_row.data();
+	double *t0 = w.stage0_row.data();
+	std::uint8_t *gate = w.gate_row.data();
+	int *live_offset = w.live_offset.data();
+	float *live_norm = w.live_norm.data();
 	const Stage &first = stages_[0];
 	const Node *first_node = nodes_.data() + first.first;
 	std::size_t live = 0;
-	for (int r = begin; r < end; ++r) {
-		const int y = r * step;
+	for (int y = 0; y < y_end; y += step) {
 		const std::int32_t *srow = sum + std::size_t(y) * stride;
 		const std::uint32_t *qrow = sq + std::size_t(y) * stride;
 		// Every window of the row through the variance gate and the first stage, which
@@ -555,15 +582,14 @@ std::size_t HaarCascade::scan_band(const Scan &sc, int band, int begin, int end)
 			const std::uint32_t q = rect_sum(qrow + i * step, norm_);
 			const double nf = norm_area_ * double(q) - double(s) * double(s);
 			const bool positive = nf > 0.0;
-			const float n = float(1.0 / std::sqrt(positive ? nf : 1.0));
-			gate[i] = positive && norm_area_ * double(n) < 1e-1;
-			norm[i] = n;
+			const float nv = float(1.0 / std::sqrt(positive ? nf : 1.0));
+			gate[i] = positive && norm_area_ * double(nv) < 1e-1;
+			norm[i] = nv;
 			t0[i] = 0.0;
-			row_offset[i] = y * stride + i * step;
 		}
 		for (const Node *nd = first_node, *nend = first_node + first.count; nd != nend;
 		     ++nd)
-			stump_over(sum, row_offset, norm, t0, std::size_t(windows), *nd);
+			stump_row(srow, step, norm, t0, std::size_t(windows), *nd);
 		for (int i = 0; i < windows; ++i) {
 			if (!gate[i])
 				continue;
@@ -576,7 +602,17 @@ std::size_t HaarCascade::scan_band(const Scan &sc, int band, int begin, int end)
 			++live;
 		}
 	}
-	return later_stages(sum, live_offset, live_norm, live_sum_.data() + first_slot, live);
+	live = later_stages(sum, step, live_offset, live_norm, w.live_sum.data(), live);
+	const cv::Size win(cvRound(window_.width * scale.factor),
+			   cvRound(window_.height * scale.factor));
+	scale.first = w.found.size();
+	scale.count = live;
+	for (std::size_t j = 0; j < live; ++j) {
+		const int o = live_offset[j];
+		const int x = o % stride, y = o / stride;
+		w.found.emplace_back(cvRound(x * scale.factor), cvRound(y * scale.factor),
+				     win.width, win.height);
+	}
 }
 
 void HaarCascade::group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out)

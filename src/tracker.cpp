@@ -37,7 +37,7 @@ void set_allocation_probe(AllocationProbe probe)
 struct Tracker::Impl {
 	explicit Impl(const Config &c)
 	    : config(c), rows(std::max(1, cv::getNumThreads())),
-	      face(c.face, c.kernels == Kernels::Fast), skin(c.skin, c.kernels),
+	      face(c.face, c.kernels == Kernels::Fast, &rows), skin(c.skin, c.kernels),
 	      background(c.background, c.kernels, &rows),
 	      clusters(c.clusters, c.tracking.ellipse_scale, c.kernels == Kernels::Fast),
 	      hands(c.tracking, c.kernels)

@@ -274,8 +274,8 @@ TEST(HaarCascade, EqualsOpenCvsSetWithThreads)
 		GTEST_SKIP() << "no eval clips under " << test::data_dir();
 }
 
-// Cut into a RowPool's bands (two and three), the rows of windows give the one-thread
-// rectangles in the one-thread order.
+// Shared among a RowPool's bands (two and three), each band taking the next scale not yet
+// taken, the scales give the one-thread rectangles in the one-thread order.
 TEST(HaarCascade, RowPoolBandsGiveTheSameRectanglesInOrder)
 {
 	cv::CascadeClassifier reference(cascade_path);

@@ -24,7 +24,10 @@ public:
 	// search_around_face: the fast kernels: use config.search_margin_widths, and run the
 	// cascade with HaarCascade (OpenCV's rectangles without its allocations); false
 	// searches the whole area every time with cv::CascadeClassifier (the reference).
-	explicit FaceDetector(const FaceConfig &config, bool search_around_face = true);
+	// pool: HaarCascade's scales are shared among its threads (the fast kernels; it must
+	// outlive this).
+	explicit FaceDetector(const FaceConfig &config, bool search_around_face = true,
+			      RowPool *pool = nullptr);
 	// False (with *error) when the cascade file cannot be loaded.
 	bool load(std::string *error);
 
@@ -47,6 +50,7 @@ private:
 	FaceConfig config_;
 	bool search_around_face_;
 	bool own_cascade_;
+	RowPool *pool_;
 	long full_searches_ = 0, local_searches_ = 0;
 	cv::CascadeClassifier cascade_; // the reference kernels
 	HaarCascade fast_cascade_;      // the fast kernels

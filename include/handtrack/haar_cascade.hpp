@@ -47,8 +47,8 @@ public:
 
 	// grey: CV_8UC1, a view of a larger Mat too. max_size 0x0: the image's size. The order
 	// of the rectangles is OpenCV's with one thread (cv::setNumThreads(1)); with more, its
-	// order varies and only the set is the same. pool: the rows of windows of each scale
-	// are cut into its bands (the same rectangles in the same order).
+	// order varies and only the set is the same. pool: its bands take the scales, each the
+	// next not yet taken, and the rectangles come out in the same order.
 	void detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double scale_factor,
 		    int min_neighbors, cv::Size min_size = cv::Size(),
 		    cv::Size max_size = cv::Size(), RowPool *pool = nullptr);
@@ -76,15 +76,42 @@ private:
 	};
 
 	void set_stride(int stride);
-	struct Scan {
-		int ww, step, windows; // window positions across, the step, windows a row
+	// What one thread needs to scan a scale: its image, integral images and windows. A
+	// RowPool run gives each of its bands one, and a band takes scale after scale.
+	struct Worker {
+		std::vector<std::uint8_t> scaled;
+		std::vector<std::uint16_t> rows;
+		std::vector<int> x_offset, x_coeff;
+		std::vector<std::int32_t> sum;
+		std::vector<std::uint32_t> sq;
+		std::vector<float> norm_row;        // a row of windows' 1/sigma
+		std::vector<double> stage0_row;     // their first stage's sums
+		std::vector<std::uint8_t> gate_row; // whether the variance gate lets them in
+		// The windows of a scale still in the cascade: integral-image offset, 1/sigma,
+		// sum.
+		std::vector<int> live_offset;
+		std::vector<float> live_norm;
+		std::vector<double> live_sum;
+		std::vector<cv::Rect> found; // its scales' windows that pass, scale after scale
 	};
-	int scan(float scale, cv::Size scaled, int row_end, RowPool *pool);
-	std::size_t scan_band(const Scan &scan, int band, int begin, int end);
-	void stump_over(const std::int32_t *sum, const int *offset, const float *norm, double *t,
-			std::size_t n, const Node &node) const;
-	std::size_t later_stages(const std::int32_t *sum, int *offset, float *norm, double *t,
-				 std::size_t live) const;
+	// A scale to scan: its factor, image size and the rows of windows OpenCV scans; once
+	// scanned, where its windows lie in which worker's found.
+	struct Scale {
+		float factor;
+		cv::Size size;
+		int row_end;
+		int worker;
+		std::size_t first, count;
+	};
+	void size_worker(Worker &w) const;
+	void scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const;
+	void stump_row(const std::int32_t *row, int step, const float *norm, double *t,
+		       std::size_t n, const Node &node) const;
+	// offset: windows in increasing order, step apart along a row or more.
+	void stump_over(const std::int32_t *sum, const int *offset, int step, const float *norm,
+			double *t, std::size_t n, const Node &node) const;
+	std::size_t later_stages(const std::int32_t *sum, int step, int *offset, float *norm,
+				 double *t, std::size_t live) const;
 	void group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out);
 
 	cv::Size window_;
@@ -99,22 +126,9 @@ private:
 	// Scratch.
 	cv::Size capacity_;
 	int stride_ = 0;
-	std::vector<float> scales_;
-	std::vector<std::uint8_t> scaled_;
-	std::vector<std::uint16_t> rows_;
-	std::vector<int> x_offset_, x_coeff_;
-	std::vector<std::int32_t> sum_;
-	std::vector<std::uint32_t> sq_;
-	std::vector<std::size_t> band_live_; // per band of a RowPool run
-	std::vector<int> band_first_row_;
-	std::vector<float> norm_row_;        // a row of windows' 1/sigma
-	std::vector<double> stage0_row_;     // their first stage's sums
-	std::vector<std::uint8_t> gate_row_; // whether the variance gate lets them in
-	std::vector<int> row_offset_;        // their integral-image offsets
-	// The windows of a scale still in the cascade: integral-image offset, 1/sigma, sum.
-	std::vector<int> live_offset_;
-	std::vector<float> live_norm_;
-	std::vector<double> live_sum_;
+	std::size_t bound_ = 0; // candidates of every scale at the capacity (the largest seen)
+	std::vector<Scale> scales_;
+	std::vector<Worker> workers_;
 	std::vector<cv::Rect> candidates_;
 	std::vector<int> parent_, rank_, label_, count_;
 	std::vector<cv::Rect> totals_;
