@@ -18,15 +18,14 @@ namespace handtrack
 
 namespace simd
 {
-// src/simd/haar_avx2.cpp: the windows [0, returned) of n, a multiple of 8.
-std::size_t haar_stump_avx2(const std::int32_t *sum, const int *offset, int step, const float *norm,
-			    double *t, std::size_t n, const int (*o)[4], const float *weight,
-			    bool three, float threshold, float left, float right);
-// The same for a row of windows, window j at row + j * step (step 1 or 2), loaded rather
-// than gathered.
-std::size_t haar_stump_row_avx2(const std::int32_t *row, int step, const float *norm, double *t,
-				std::size_t n, const int (*o)[4], const float *weight, bool three,
-				float threshold, float left, float right);
+// src/simd/haar_avx2.cpp: HaarCascade::stage_over and stage_row for the windows
+// [0, returned) of n, a multiple of 8.
+std::size_t haar_stage_avx2(const std::int32_t *sum, const int *offset, int step, const float *norm,
+			    std::uint8_t *pass, std::size_t n, const HaarCascade::Node *node,
+			    int count, float threshold);
+std::size_t haar_stage_row_avx2(const std::int32_t *row, int step, const float *norm,
+				std::uint8_t *pass, std::size_t n, const HaarCascade::Node *node,
+				int count, float threshold);
 } // namespace simd
 
 namespace
@@ -297,7 +296,6 @@ void HaarCascade::size_worker(Worker &w) const
 	w.sum.resize((cw + 1) * (ch + 1) + 16);
 	w.sq.resize((cw + 1) * (ch + 1));
 	w.norm_row.resize(cw);
-	w.stage0_row.resize(cw);
 	w.gate_row.resize(cw);
 	// Windows of one scale: at most every other position both ways below a factor of 2,
 	// and every position of an image at most half as large from 2 on.
@@ -305,7 +303,7 @@ void HaarCascade::size_worker(Worker &w) const
 	const std::size_t windows = (cw / 2 + 1) * (ch / 2 + 1) + 7;
 	w.live_offset.resize(windows);
 	w.live_norm.resize(windows);
-	w.live_sum.resize(windows);
+	w.pass.resize(std::max(windows, cw));
 	w.found.reserve(bound_);
 }
 
@@ -325,40 +323,53 @@ inline float stump_value(const std::int32_t *sum, const int (&o)[3][4], const fl
 
 } // namespace
 
-// t[j] += the stump's leaf for window j (at sum + offset[j]), j in [0, n).
-void HaarCascade::stump_over(const std::int32_t *sum, const int *offset, int step,
-			     const float *norm, double *t, std::size_t n, const Node &nd) const
+namespace
 {
-	const Node node = nd;
-	std::size_t j = 0;
-#if defined(HANDTRACK_HAAR_AVX2)
-	if (avx2_)
-		j = simd::haar_stump_avx2(sum, offset, step, norm, t, n, node.o, node.weight,
-					  node.three, node.threshold, node.left, node.right);
-#endif
-	for (; j < n; ++j)
-		t[j] += stump_value(sum + offset[j], node.o, node.weight, node.three, norm[j]) <
-					node.threshold
-				? node.left
-				: node.right;
+
+// The stage's sum for the window at p, OpenCV's: each stump's leaf added in order, in double.
+double stage_sum(const std::int32_t *p, const HaarCascade::Node *node, int count, float norm)
+{
+	double t = 0.0;
+	for (const HaarCascade::Node *end = node + count; node != end; ++node)
+		t += stump_value(p, node->o, node->weight, node->three, norm) < node->threshold
+			     ? node->left
+			     : node->right;
+	return t;
 }
 
-// The same over a row of n windows, window j at row + j * step (step 1 or 2).
-void HaarCascade::stump_row(const std::int32_t *row, int step, const float *norm, double *t,
-			    std::size_t n, const Node &nd) const
+} // namespace
+
+void HaarCascade::stage_over(const std::int32_t *sum, const int *offset, int step,
+			     const float *norm, std::uint8_t *pass, std::size_t n,
+			     const Stage &stage) const
 {
-	const Node node = nd;
+	const Node *node = nodes_.data() + stage.first;
 	std::size_t j = 0;
 #if defined(HANDTRACK_HAAR_AVX2)
 	if (avx2_)
-		j = simd::haar_stump_row_avx2(row, step, norm, t, n, node.o, node.weight,
-					      node.three, node.threshold, node.left, node.right);
+		j = simd::haar_stage_avx2(sum, offset, step, norm, pass, n, node, stage.count,
+					  stage.threshold);
+#else
+	(void)step;
 #endif
 	for (; j < n; ++j)
-		t[j] += stump_value(row + j * std::size_t(step), node.o, node.weight, node.three,
-				    norm[j]) < node.threshold
-				? node.left
-				: node.right;
+		pass[j] =
+			!(stage_sum(sum + offset[j], node, stage.count, norm[j]) < stage.threshold);
+}
+
+void HaarCascade::stage_row(const std::int32_t *row, int step, const float *norm,
+			    std::uint8_t *pass, std::size_t n, const Stage &stage) const
+{
+	const Node *node = nodes_.data() + stage.first;
+	std::size_t j = 0;
+#if defined(HANDTRACK_HAAR_AVX2)
+	if (avx2_)
+		j = simd::haar_stage_row_avx2(row, step, norm, pass, n, node, stage.count,
+					      stage.threshold);
+#endif
+	for (; j < n; ++j)
+		pass[j] = !(stage_sum(row + j * std::size_t(step), node, stage.count, norm[j]) <
+			    stage.threshold);
 }
 
 bool HaarCascade::simd_available()
@@ -375,25 +386,23 @@ bool HaarCascade::simd_available()
 // over its stumps in order as in OpenCV, and the windows keep their order. Returns how
 // many every stage accepts, left at the front of the lists.
 std::size_t HaarCascade::later_stages(const std::int32_t *sum, int step, int *offset, float *norm,
-				      double *t, std::size_t live) const
+				      std::uint8_t *pass, std::size_t live) const
 {
 	for (std::size_t si = 1; si < stages_.size() && live > 0; ++si) {
 		const Stage &stage = stages_[si];
 		// With the vector stumps, the lists run on to whole groups of eight with copies
-		// of a live window (its sums unused), so that no stump ends in a scalar tail.
+		// of a live window (their results unused), so that no stage ends in a scalar
+		// tail.
 		std::size_t lanes = live;
 		if (avx2_) {
 			lanes = (live + 7) / 8 * 8;
 			std::fill(offset + live, offset + lanes, offset[0]);
 			std::fill(norm + live, norm + lanes, norm[0]);
 		}
-		std::fill(t, t + lanes, 0.0);
-		for (const Node *nd = nodes_.data() + stage.first, *end = nd + stage.count;
-		     nd != end; ++nd)
-			stump_over(sum, offset, step, norm, t, lanes, *nd);
+		stage_over(sum, offset, step, norm, pass, lanes, stage);
 		std::size_t kept = 0;
 		for (std::size_t j = 0; j < live; ++j)
-			if (!(t[j] < stage.threshold)) {
+			if (pass[j]) {
 				offset[kept] = offset[j];
 				norm[kept] = norm[j];
 				++kept;
@@ -563,12 +572,11 @@ void HaarCascade::scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const
 	const int windows = (std::max(iw + 1 - window_.width, 0) + step - 1) / step;
 	const int y_end = std::min(std::max(ih + 1 - window_.height, 0), scale.row_end);
 	float *norm = w.norm_row.data();
-	double *t0 = w.stage0_row.data();
 	std::uint8_t *gate = w.gate_row.data();
+	std::uint8_t *pass = w.pass.data();
 	int *live_offset = w.live_offset.data();
 	float *live_norm = w.live_norm.data();
 	const Stage &first = stages_[0];
-	const Node *first_node = nodes_.data() + first.first;
 	std::size_t live = 0;
 	for (int y = 0; y < y_end; y += step) {
 		const std::int32_t *srow = sum + std::size_t(y) * stride;
@@ -585,15 +593,12 @@ void HaarCascade::scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const
 			const float nv = float(1.0 / std::sqrt(positive ? nf : 1.0));
 			gate[i] = positive && norm_area_ * double(nv) < 1e-1;
 			norm[i] = nv;
-			t0[i] = 0.0;
 		}
-		for (const Node *nd = first_node, *nend = first_node + first.count; nd != nend;
-		     ++nd)
-			stump_row(srow, step, norm, t0, std::size_t(windows), *nd);
+		stage_row(srow, step, norm, pass, std::size_t(windows), first);
 		for (int i = 0; i < windows; ++i) {
 			if (!gate[i])
 				continue;
-			if (t0[i] < first.threshold) {
+			if (!pass[i]) {
 				++i; // OpenCV's skip of the next window
 				continue;
 			}
@@ -602,7 +607,7 @@ void HaarCascade::scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const
 			++live;
 		}
 	}
-	live = later_stages(sum, step, live_offset, live_norm, w.live_sum.data(), live);
+	live = later_stages(sum, step, live_offset, live_norm, pass, live);
 	const cv::Size win(cvRound(window_.width * scale.factor),
 			   cvRound(window_.height * scale.factor));
 	scale.first = w.found.size();

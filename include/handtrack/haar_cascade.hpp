@@ -53,6 +53,16 @@ public:
 		    int min_neighbors, cv::Size min_size = cv::Size(),
 		    cv::Size max_size = cv::Size(), RowPool *pool = nullptr);
 
+	// A stump with its feature's rectangles as offsets into the integral image (rows of
+	// stride_), in stump order: one stream through memory per window. Public for the
+	// vector kernels (src/simd/haar_avx2.cpp).
+	struct Node {
+		int o[3][4];
+		float weight[3];
+		float threshold, left, right;
+		bool three; // a third rectangle (weight not 0)
+	};
+
 private:
 	struct Stump {
 		int feature;
@@ -66,14 +76,6 @@ private:
 		cv::Rect rect[3];
 		float weight[3];
 	};
-	// A stump with its feature's rectangles as offsets into the integral image (rows of
-	// stride_), in stump order: one stream through memory per window.
-	struct Node {
-		int o[3][4];
-		float weight[3];
-		float threshold, left, right;
-		bool three; // a third rectangle (weight not 0)
-	};
 
 	void set_stride(int stride);
 	// What one thread needs to scan a scale: its image, integral images and windows. A
@@ -85,13 +87,12 @@ private:
 		std::vector<std::int32_t> sum;
 		std::vector<std::uint32_t> sq;
 		std::vector<float> norm_row;        // a row of windows' 1/sigma
-		std::vector<double> stage0_row;     // their first stage's sums
 		std::vector<std::uint8_t> gate_row; // whether the variance gate lets them in
-		// The windows of a scale still in the cascade: integral-image offset, 1/sigma,
-		// sum.
+		// The windows of a scale still in the cascade: integral-image offset, 1/sigma;
+		// and whether each passes the stage at hand.
 		std::vector<int> live_offset;
 		std::vector<float> live_norm;
-		std::vector<double> live_sum;
+		std::vector<std::uint8_t> pass;
 		std::vector<cv::Rect> found; // its scales' windows that pass, scale after scale
 	};
 	// A scale to scan: its factor, image size and the rows of windows OpenCV scans; once
@@ -105,13 +106,15 @@ private:
 	};
 	void size_worker(Worker &w) const;
 	void scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const;
-	void stump_row(const std::int32_t *row, int step, const float *norm, double *t,
-		       std::size_t n, const Node &node) const;
-	// offset: windows in increasing order, step apart along a row or more.
-	void stump_over(const std::int32_t *sum, const int *offset, int step, const float *norm,
-			double *t, std::size_t n, const Node &node) const;
+	// pass[j]: whether window j of n passes the stage, for a row of windows (window j at
+	// row + j * step, step 1 or 2), or for windows at sum + offset[j] (offsets increasing,
+	// step apart along a row or more).
+	void stage_row(const std::int32_t *row, int step, const float *norm, std::uint8_t *pass,
+		       std::size_t n, const Stage &stage) const;
+	void stage_over(const std::int32_t *sum, const int *offset, int step, const float *norm,
+			std::uint8_t *pass, std::size_t n, const Stage &stage) const;
 	std::size_t later_stages(const std::int32_t *sum, int step, int *offset, float *norm,
-				 double *t, std::size_t live) const;
+				 std::uint8_t *pass, std::size_t live) const;
 	void group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out);
 
 	cv::Size window_;

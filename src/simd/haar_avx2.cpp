@@ -1,9 +1,13 @@
-// One stump of HaarCascade (src/haar_cascade.cpp) over eight windows at a time with AVX2:
-// the corners gathered (or, for a row of windows, loaded), the rectangle sums in int32, then
-// per lane the same single IEEE operations in the same order as the scalar code (int to
-// float, weight times sum, sums, times 1/sigma, the compare, float to double, the double
-// add), so each lane's result is the scalar one bit for bit. Built with -mavx2 and
-// -ffp-contract=off (no FMA either way).
+// A stage of HaarCascade (src/haar_cascade.cpp) over eight windows at a time with AVX2: the
+// corners gathered (or, for windows next to each other along a row, loaded), the rectangle
+// sums in int32, then per lane the same single IEEE operations in the same order as the
+// scalar code (int to float, weight times sum, sums, times 1/sigma, the compare, float to
+// double, the double add), so each lane's stage sum is the scalar one bit for bit. Built
+// with -mavx2 and -ffp-contract=off (no FMA either way).
+//
+// Group by group, each through the whole stage, so that the sums stay in registers.
+#include "handtrack/haar_cascade.hpp"
+
 #include <immintrin.h>
 
 #include <cstddef>
@@ -14,37 +18,6 @@ namespace handtrack::simd
 
 namespace
 {
-
-// corner(j, c): the integral image at corner offset c of windows j to j + 7.
-template <class Corner>
-std::size_t stump_lanes(Corner corner, const float *norm, double *t, std::size_t n,
-			const int (*o)[4], const float *weight, bool three, float threshold,
-			float left, float right)
-{
-	const __m256 w0 = _mm256_set1_ps(weight[0]), w1 = _mm256_set1_ps(weight[1]),
-		     w2 = _mm256_set1_ps(weight[2]), th = _mm256_set1_ps(threshold),
-		     lv = _mm256_set1_ps(left), rv = _mm256_set1_ps(right);
-	std::size_t j = 0;
-	auto rect = [&](const int *c) {
-		const __m256i a = corner(j, c[0]), b = corner(j, c[1]), d = corner(j, c[2]),
-			      e = corner(j, c[3]);
-		return _mm256_cvtepi32_ps(
-			_mm256_add_epi32(_mm256_sub_epi32(_mm256_sub_epi32(a, b), d), e));
-	};
-	for (; j + 8 <= n; j += 8) {
-		__m256 v =
-			_mm256_add_ps(_mm256_mul_ps(w0, rect(o[0])), _mm256_mul_ps(w1, rect(o[1])));
-		if (three)
-			v = _mm256_add_ps(v, _mm256_mul_ps(w2, rect(o[2])));
-		v = _mm256_mul_ps(v, _mm256_loadu_ps(norm + j));
-		const __m256 pick = _mm256_blendv_ps(rv, lv, _mm256_cmp_ps(v, th, _CMP_LT_OQ));
-		const __m256d lo = _mm256_cvtps_pd(_mm256_castps256_ps128(pick));
-		const __m256d hi = _mm256_cvtps_pd(_mm256_extractf128_ps(pick, 1));
-		_mm256_storeu_pd(t + j, _mm256_add_pd(_mm256_loadu_pd(t + j), lo));
-		_mm256_storeu_pd(t + j + 4, _mm256_add_pd(_mm256_loadu_pd(t + j + 4), hi));
-	}
-	return j;
-}
 
 // The corners of eight windows at p, p + step, ... (step 1 or 2). At step 2, sixteen
 // loaded and the even ones kept; the last load reads one past the eighth window's corner,
@@ -61,32 +34,91 @@ inline __m256i row_corners(const std::int32_t *p, int step)
 		_mm256_permute4x64_pd(_mm256_castps_pd(packed), _MM_SHUFFLE(3, 1, 2, 0)));
 }
 
-} // namespace
-
-std::size_t haar_stump_avx2(const std::int32_t *sum, const int *offset, int step, const float *norm,
-			    double *t, std::size_t n, const int (*o)[4], const float *weight,
-			    bool three, float threshold, float left, float right)
+// corners(c): the integral image at corner offset c of the group's eight windows.
+// Returns the lanes that pass, one bit each.
+template <class Corners>
+int stage_group(Corners corners, __m256 norm, const HaarCascade::Node *node, int count,
+		float threshold)
 {
-	// Eight windows next to each other along a row (offsets step apart: each gap is at
-	// least step, and more from one row to the next) are loaded as a row's are.
-	auto corner = [&](std::size_t j, int c) {
-		const int *at = offset + j;
-		if (at[7] - at[0] == 7 * step)
-			return row_corners(sum + at[0] + c, step);
-		const __m256i base = _mm256_loadu_si256(reinterpret_cast<const __m256i *>(at));
-		return _mm256_i32gather_epi32(sum, _mm256_add_epi32(base, _mm256_set1_epi32(c)), 4);
+	const __m256d th = _mm256_set1_pd(double(threshold));
+	__m256d lo = _mm256_setzero_pd(), hi = _mm256_setzero_pd();
+	auto rect = [&](const int *c) {
+		const __m256i a = corners(c[0]), b = corners(c[1]), d = corners(c[2]),
+			      e = corners(c[3]);
+		return _mm256_cvtepi32_ps(
+			_mm256_add_epi32(_mm256_sub_epi32(_mm256_sub_epi32(a, b), d), e));
 	};
-	return stump_lanes(corner, norm, t, n, o, weight, three, threshold, left, right);
+	for (const HaarCascade::Node *end = node + count; node != end; ++node) {
+		__m256 v = _mm256_add_ps(
+			_mm256_mul_ps(_mm256_set1_ps(node->weight[0]), rect(node->o[0])),
+			_mm256_mul_ps(_mm256_set1_ps(node->weight[1]), rect(node->o[1])));
+		if (node->three)
+			v = _mm256_add_ps(v, _mm256_mul_ps(_mm256_set1_ps(node->weight[2]),
+							   rect(node->o[2])));
+		v = _mm256_mul_ps(v, norm);
+		const __m256 pick = _mm256_blendv_ps(
+			_mm256_set1_ps(node->right), _mm256_set1_ps(node->left),
+			_mm256_cmp_ps(v, _mm256_set1_ps(node->threshold), _CMP_LT_OQ));
+		lo = _mm256_add_pd(lo, _mm256_cvtps_pd(_mm256_castps256_ps128(pick)));
+		hi = _mm256_add_pd(hi, _mm256_cvtps_pd(_mm256_extractf128_ps(pick, 1)));
+	}
+	// OpenCV's test: a stage sum below the threshold rejects.
+	return (_mm256_movemask_pd(_mm256_cmp_pd(lo, th, _CMP_NLT_UQ)) |
+		_mm256_movemask_pd(_mm256_cmp_pd(hi, th, _CMP_NLT_UQ)) << 4);
 }
 
-std::size_t haar_stump_row_avx2(const std::int32_t *row, int step, const float *norm, double *t,
-				std::size_t n, const int (*o)[4], const float *weight, bool three,
-				float threshold, float left, float right)
+inline void store_pass(std::uint8_t *pass, int bits)
 {
-	auto corner = [&](std::size_t j, int c) {
-		return row_corners(row + c + std::size_t(step) * j, step);
-	};
-	return stump_lanes(corner, norm, t, n, o, weight, three, threshold, left, right);
+	for (int k = 0; k < 8; ++k)
+		pass[k] = std::uint8_t((bits >> k) & 1);
+}
+
+} // namespace
+
+std::size_t haar_stage_avx2(const std::int32_t *sum, const int *offset, int step, const float *norm,
+			    std::uint8_t *pass, std::size_t n, const HaarCascade::Node *node,
+			    int count, float threshold)
+{
+	std::size_t j = 0;
+	for (; j + 8 <= n; j += 8) {
+		const int *at = offset + j;
+		const __m256 nv = _mm256_loadu_ps(norm + j);
+		int bits;
+		// Eight windows next to each other along a row (offsets step apart: each gap
+		// is at least step, and more from one row to the next) are loaded as a row's
+		// are.
+		if (at[7] - at[0] == 7 * step) {
+			const std::int32_t *p = sum + at[0];
+			bits = stage_group([&](int c) { return row_corners(p + c, step); }, nv,
+					   node, count, threshold);
+		} else {
+			const __m256i base =
+				_mm256_loadu_si256(reinterpret_cast<const __m256i *>(at));
+			bits = stage_group(
+				[&](int c) {
+					return _mm256_i32gather_epi32(
+						sum, _mm256_add_epi32(base, _mm256_set1_epi32(c)),
+						4);
+				},
+				nv, node, count, threshold);
+		}
+		store_pass(pass + j, bits);
+	}
+	return j;
+}
+
+std::size_t haar_stage_row_avx2(const std::int32_t *row, int step, const float *norm,
+				std::uint8_t *pass, std::size_t n, const HaarCascade::Node *node,
+				int count, float threshold)
+{
+	std::size_t j = 0;
+	for (; j + 8 <= n; j += 8) {
+		const std::int32_t *p = row + std::size_t(step) * j;
+		const int bits = stage_group([&](int c) { return row_corners(p + c, step); },
+					     _mm256_loadu_ps(norm + j), node, count, threshold);
+		store_pass(pass + j, bits);
+	}
+	return j;
 }
 
 } // namespace handtrack::simd
