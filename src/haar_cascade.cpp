@@ -26,6 +26,10 @@ std::size_t haar_stage_avx2(const std::int32_t *sum, const int *offset, int step
 std::size_t haar_stage_row_avx2(const std::int32_t *row, int step, const float *norm,
 				std::uint8_t *pass, std::size_t n, const HaarCascade::Node *node,
 				int count, float threshold);
+// HaarCascade::gate_row for the windows [0, returned) of n, a multiple of 8.
+std::size_t haar_gate_row_avx2(const std::int32_t *sum_row, const std::uint32_t *sq_row, int step,
+			       const int *inner, double inner_area, std::size_t n, float *norm,
+			       std::uint8_t *gate);
 } // namespace simd
 
 namespace
@@ -291,12 +295,12 @@ void HaarCascade::size_worker(Worker &w) const
 	w.rows.resize(2 * cw);
 	w.x_offset.resize(cw);
 	w.x_coeff.resize(cw);
-	// A row of windows at step 2 is loaded 16 corners at a time, the last one past the
-	// last window's: room for it past the last row.
+	// A row of windows is loaded eight at a time, up to seven past its last window (and
+	// at step 2, 16 corners a group, one more): room for them past the last row.
 	w.sum.resize((cw + 1) * (ch + 1) + 16);
-	w.sq.resize((cw + 1) * (ch + 1));
-	w.norm_row.resize(cw);
-	w.gate_row.resize(cw);
+	w.sq.resize((cw + 1) * (ch + 1) + 16);
+	w.norm_row.resize(cw + 8);
+	w.gate_row.resize(cw + 8);
 	// Windows of one scale: at most every other position both ways below a factor of 2,
 	// and every position of an image at most half as large from 2 on.
 	// (And up to 7 more, later_stages' groups of eight.)
@@ -338,6 +342,29 @@ double stage_sum(const std::int32_t *p, const HaarCascade::Node *node, int count
 }
 
 } // namespace
+
+// The variance gate for a row of n windows (window j at sum_row + j * step): each one's
+// 1/sigma over the inner rectangle, OpenCV's, and whether it lets the window in (a window
+// it refuses gets 1/sigma 1, unused).
+void HaarCascade::gate_row(const std::int32_t *sum_row, const std::uint32_t *sq_row, int step,
+			   float *norm, std::uint8_t *gate, std::size_t n) const
+{
+	std::size_t j = 0;
+#if defined(HANDTRACK_HAAR_AVX2)
+	if (avx2_)
+		j = simd::haar_gate_row_avx2(sum_row, sq_row, step, norm_, norm_area_, n, norm,
+					     gate);
+#endif
+	for (; j < n; ++j) {
+		const std::int32_t s = rect_sum(sum_row + j * std::size_t(step), norm_);
+		const std::uint32_t q = rect_sum(sq_row + j * std::size_t(step), norm_);
+		const double nf = norm_area_ * double(q) - double(s) * double(s);
+		const bool positive = nf > 0.0;
+		const float nv = float(1.0 / std::sqrt(positive ? nf : 1.0));
+		gate[j] = positive && norm_area_ * double(nv) < 1e-1;
+		norm[j] = nv;
+	}
+}
 
 void HaarCascade::stage_over(const std::int32_t *sum, const int *offset, int step,
 			     const float *norm, std::uint8_t *pass, std::size_t n,
@@ -577,6 +604,7 @@ void HaarCascade::scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const
 	int *live_offset = w.live_offset.data();
 	float *live_norm = w.live_norm.data();
 	const Stage &first = stages_[0];
+	const std::size_t lanes = avx2_ ? (std::size_t(windows) + 7) / 8 * 8 : std::size_t(windows);
 	std::size_t live = 0;
 	for (int y = 0; y < y_end; y += step) {
 		const std::int32_t *srow = sum + std::size_t(y) * stride;
@@ -584,17 +612,10 @@ void HaarCascade::scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const
 		// Every window of the row through the variance gate and the first stage, which
 		// is what most windows end at; a window's result does not depend on which
 		// others are evaluated, so OpenCV's skip after a first-stage reject is applied
-		// afterwards. A window the gate refuses gets a 1/sigma of 1 (unused).
-		for (int i = 0; i < windows; ++i) {
-			const std::int32_t s = rect_sum(srow + i * step, norm_);
-			const std::uint32_t q = rect_sum(qrow + i * step, norm_);
-			const double nf = norm_area_ * double(q) - double(s) * double(s);
-			const bool positive = nf > 0.0;
-			const float nv = float(1.0 / std::sqrt(positive ? nf : 1.0));
-			gate[i] = positive && norm_area_ * double(nv) < 1e-1;
-			norm[i] = nv;
-		}
-		stage_row(srow, step, norm, pass, std::size_t(windows), first);
+		// afterwards. The vector kernels run on to a whole group of eight past the last
+		// window (results unused; the integral images leave room).
+		gate_row(srow, qrow, step, norm, gate, lanes);
+		stage_row(srow, step, norm, pass, lanes, first);
 		for (int i = 0; i < windows; ++i) {
 			if (!gate[i])
 				continue;

@@ -121,4 +121,52 @@ std::size_t haar_stage_row_avx2(const std::int32_t *row, int step, const float *
 	return j;
 }
 
+std::size_t haar_gate_row_avx2(const std::int32_t *sum_row, const std::uint32_t *sq_row, int step,
+			       const int *inner, double inner_area, std::size_t n, float *norm,
+			       std::uint8_t *gate)
+{
+	const __m256d area = _mm256_set1_pd(inner_area), one = _mm256_set1_pd(1.0),
+		      zero = _mm256_setzero_pd(), limit = _mm256_set1_pd(1e-1),
+		      two31 = _mm256_set1_pd(2147483648.0);
+	const __m128i flip = _mm_set1_epi32(int(0x80000000u));
+	std::size_t j = 0;
+	for (; j + 8 <= n; j += 8) {
+		const std::size_t at = std::size_t(step) * j;
+		auto rect = [&](const std::int32_t *p) {
+			const __m256i a = row_corners(p + inner[0], step),
+				      b = row_corners(p + inner[1], step),
+				      c = row_corners(p + inner[2], step),
+				      d = row_corners(p + inner[3], step);
+			return _mm256_add_epi32(_mm256_sub_epi32(_mm256_sub_epi32(a, b), c), d);
+		};
+		const __m256i s = rect(sum_row + at);
+		const __m256i q = rect(reinterpret_cast<const std::int32_t *>(sq_row) + at);
+		int bits = 0;
+		__m128 half[2];
+		for (int h = 0; h < 2; ++h) {
+			const __m128i s4 =
+				h ? _mm256_extracti128_si256(s, 1) : _mm256_castsi256_si128(s);
+			const __m128i q4 =
+				h ? _mm256_extracti128_si256(q, 1) : _mm256_castsi256_si128(q);
+			const __m256d ds = _mm256_cvtepi32_pd(s4);
+			// The square sums are unsigned: shifted into int32's range and back,
+			// exactly.
+			const __m256d dq =
+				_mm256_add_pd(_mm256_cvtepi32_pd(_mm_xor_si128(q4, flip)), two31);
+			const __m256d nf =
+				_mm256_sub_pd(_mm256_mul_pd(area, dq), _mm256_mul_pd(ds, ds));
+			const __m256d positive = _mm256_cmp_pd(nf, zero, _CMP_GT_OQ);
+			const __m128 nv = _mm256_cvtpd_ps(_mm256_div_pd(
+				one, _mm256_sqrt_pd(_mm256_blendv_pd(one, nf, positive))));
+			const __m256d small = _mm256_cmp_pd(
+				_mm256_mul_pd(area, _mm256_cvtps_pd(nv)), limit, _CMP_LT_OQ);
+			bits |= _mm256_movemask_pd(_mm256_and_pd(positive, small)) << (4 * h);
+			half[h] = nv;
+		}
+		_mm256_storeu_ps(norm + j, _mm256_set_m128(half[1], half[0]));
+		store_pass(gate + j, bits);
+	}
+	return j;
+}
+
 } // namespace handtrack::simd
