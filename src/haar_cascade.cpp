@@ -26,6 +26,14 @@ std::size_t haar_stage_avx2(const std::int32_t *sum, const int *offset, int step
 std::size_t haar_stage_row_avx2(const std::int32_t *row, int step, const float *norm,
 				std::uint8_t *pass, std::size_t n, const HaarCascade::Node *node,
 				int count, float threshold);
+// A row of the integral images (integral_row below), the same sums.
+void haar_integral_row_avx2(const std::uint8_t *p, int w, const std::int32_t *sum_above,
+			    const std::uint32_t *sq_above, std::int32_t *sum_row,
+			    std::uint32_t *sq_row);
+// resize_row's interpolated pixels from x = begin on, eight at a time while the four bytes
+// at each source offset lie within the sw of the row; returns where it stopped.
+int haar_resize_row_avx2(const std::uint8_t *s, int sw, int begin, int end, const int *xo,
+			 const int *xc, std::uint16_t *r);
 // HaarCascade::gate_row for the windows [0, returned) of n, a multiple of 8.
 std::size_t haar_gate_row_avx2(const std::int32_t *sum_row, const std::uint32_t *sq_row, int step,
 			       const int *inner, double inner_area, std::size_t n, float *norm,
@@ -64,13 +72,20 @@ template <class T> inline T rect_sum(const T *p, const int o[4])
 
 // One horizontal pass of the exact bilinear resize: 8.8 fixed point, as OpenCV's
 // ufixedpoint16 rows; left of min_x the first pixel, from max_x the last offset's.
-void resize_row(const std::uint8_t *s, int dw, int min_x, int max_x, const int *xo, const int *xc,
-		std::uint16_t *r)
+void resize_row(const std::uint8_t *s, int sw, int dw, int min_x, int max_x, const int *xo,
+		const int *xc, std::uint16_t *r)
 {
 	int x = 0;
 	const std::uint16_t first = std::uint16_t(s[0] << 8);
 	for (; x < min_x; ++x)
 		r[x] = first;
+#if defined(HANDTRACK_HAAR_AVX2)
+	static const bool avx2 = isa_available(Isa::Avx2);
+	if (avx2)
+		x = simd::haar_resize_row_avx2(s, sw, x, max_x, xo, xc, r);
+#else
+	(void)sw;
+#endif
 	for (; x < max_x; ++x) {
 		const int c1 = xc[x];
 		const std::uint8_t *p = s + xo[x];
@@ -158,7 +173,8 @@ void linear_exact_resize(const cv::Mat &src, cv::Size size, std::uint8_t *dst, s
 		// Replace the one that is not the other needed row (the lower index is older).
 		const int k = tag[0] < tag[1] ? 0 : 1;
 		tag[k] = sy;
-		resize_row(src.ptr<std::uint8_t>(sy), dw, min_x, max_x, x_offset, x_coeff, row[k]);
+		resize_row(src.ptr<std::uint8_t>(sy), sw, dw, min_x, max_x, x_offset, x_coeff,
+			   row[k]);
 		return row[k];
 	};
 	for (int y = 0; y < dh; ++y) {
@@ -342,6 +358,31 @@ double stage_sum(const std::int32_t *p, const HaarCascade::Node *node, int count
 }
 
 } // namespace
+
+// Row y + 1 of the integral images of pixels and of their squares from row y's and image
+// row y (p, w pixels): the running sums along the row added to the row above.
+void HaarCascade::integral_row(const std::uint8_t *p, int w, const std::int32_t *sum_above,
+			       const std::uint32_t *sq_above, std::int32_t *sum_row,
+			       std::uint32_t *sq_row) const
+{
+#if defined(HANDTRACK_HAAR_AVX2)
+	if (avx2_) {
+		simd::haar_integral_row_avx2(p, w, sum_above, sq_above, sum_row, sq_row);
+		return;
+	}
+#endif
+	std::int32_t rs = 0;
+	std::uint32_t rq = 0;
+	sum_row[0] = 0;
+	sq_row[0] = 0;
+	for (int x = 0; x < w; ++x) {
+		const std::uint32_t v = p[x];
+		rs += std::int32_t(v);
+		rq += v * v;
+		sum_row[x + 1] = sum_above[x + 1] + rs;
+		sq_row[x + 1] = sq_above[x + 1] + rq;
+	}
+}
 
 // The variance gate for a row of n windows (window j at sum_row + j * step): each one's
 // 1/sigma over the inner rectangle, OpenCV's, and whether it lets the window in (a window
@@ -577,24 +618,10 @@ void HaarCascade::scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const
 	std::uint32_t *sq = w.sq.data();
 	std::fill(sum, sum + iw + 1, 0);
 	std::fill(sq, sq + iw + 1, 0u);
-	for (int y = 0; y < ih; ++y) {
-		const std::uint8_t *p = w.scaled.data() + std::size_t(y) * iw;
-		const std::int32_t *sa = sum + std::size_t(y) * stride;
-		const std::uint32_t *qa = sq + std::size_t(y) * stride;
-		std::int32_t *sb = sum + std::size_t(y + 1) * stride;
-		std::uint32_t *qb = sq + std::size_t(y + 1) * stride;
-		std::int32_t rs = 0;
-		std::uint32_t rq = 0;
-		sb[0] = 0;
-		qb[0] = 0;
-		for (int x = 0; x < iw; ++x) {
-			const std::uint32_t v = p[x];
-			rs += std::int32_t(v);
-			rq += v * v;
-			sb[x + 1] = sa[x + 1] + rs;
-			qb[x + 1] = qa[x + 1] + rq;
-		}
-	}
+	for (int y = 0; y < ih; ++y)
+		integral_row(w.scaled.data() + std::size_t(y) * iw, iw,
+			     sum + std::size_t(y) * stride, sq + std::size_t(y) * stride,
+			     sum + std::size_t(y + 1) * stride, sq + std::size_t(y + 1) * stride);
 	const int step = scale.factor >= 2 ? 1 : 2;
 	const int windows = (std::max(iw + 1 - window_.width, 0) + step - 1) / step;
 	const int y_end = std::min(std::max(ih + 1 - window_.height, 0), scale.row_end);

@@ -169,4 +169,73 @@ std::size_t haar_gate_row_avx2(const std::int32_t *sum_row, const std::uint32_t 
 	return j;
 }
 
+void haar_integral_row_avx2(const std::uint8_t *p, int w, const std::int32_t *sum_above,
+			    const std::uint32_t *sq_above, std::int32_t *sum_row,
+			    std::uint32_t *sq_row)
+{
+	// Sums modulo 2^32 in any grouping are the scalar running sums: eight pixels' prefix
+	// sums within each 128-bit half, the low half's total carried into the high half,
+	// then the row's running total so far.
+	auto prefix = [](__m256i v) {
+		v = _mm256_add_epi32(v, _mm256_slli_si256(v, 4));
+		v = _mm256_add_epi32(v, _mm256_slli_si256(v, 8));
+		const __m256i low_total = _mm256_shuffle_epi32(v, _MM_SHUFFLE(3, 3, 3, 3));
+		return _mm256_add_epi32(v, _mm256_permute2x128_si256(low_total, low_total, 0x08));
+	};
+	const __m256i last = _mm256_set1_epi32(7);
+	__m256i rs = _mm256_setzero_si256(), rq = _mm256_setzero_si256();
+	sum_row[0] = 0;
+	sq_row[0] = 0;
+	int x = 0;
+	for (; x + 8 <= w; x += 8) {
+		const __m256i v = _mm256_cvtepu8_epi32(
+			_mm_loadl_epi64(reinterpret_cast<const __m128i *>(p + x)));
+		const __m256i s = _mm256_add_epi32(prefix(v), rs);
+		const __m256i q = _mm256_add_epi32(prefix(_mm256_mullo_epi32(v, v)), rq);
+		rs = _mm256_permutevar8x32_epi32(s, last);
+		rq = _mm256_permutevar8x32_epi32(q, last);
+		auto store = [&](auto *row, const auto *above, __m256i r) {
+			const __m256i a = _mm256_loadu_si256(
+				reinterpret_cast<const __m256i *>(above + x + 1));
+			_mm256_storeu_si256(reinterpret_cast<__m256i *>(row + x + 1),
+					    _mm256_add_epi32(a, r));
+		};
+		store(sum_row, sum_above, s);
+		store(sq_row, sq_above, q);
+	}
+	std::int32_t s = _mm256_cvtsi256_si32(rs);
+	std::uint32_t q = std::uint32_t(_mm256_cvtsi256_si32(rq));
+	for (; x < w; ++x) {
+		const std::uint32_t v = p[x];
+		s += std::int32_t(v);
+		q += v * v;
+		sum_row[x + 1] = sum_above[x + 1] + s;
+		sq_row[x + 1] = sq_above[x + 1] + q;
+	}
+}
+
+int haar_resize_row_avx2(const std::uint8_t *s, int sw, int begin, int end, const int *xo,
+			 const int *xc, std::uint16_t *r)
+{
+	const __m256i bytes = _mm256_set1_epi32(0xff), one = _mm256_set1_epi32(256);
+	int x = begin;
+	for (; x + 8 <= end && xo[x + 7] + 4 <= sw; x += 8) {
+		// Each lane's two source pixels from one unaligned 32-bit load.
+		const __m256i at = _mm256_loadu_si256(reinterpret_cast<const __m256i *>(xo + x));
+		const __m256i g = _mm256_i32gather_epi32(reinterpret_cast<const int *>(s), at, 1);
+		const __m256i c1 = _mm256_loadu_si256(reinterpret_cast<const __m256i *>(xc + x));
+		const __m256i p0 = _mm256_and_si256(g, bytes),
+			      p1 = _mm256_and_si256(_mm256_srli_epi32(g, 8), bytes);
+		const __m256i v =
+			_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(one, c1), p0),
+					 _mm256_mullo_epi32(c1, p1));
+		// At most 255 * 256: the low 16 bits of each lane, in order.
+		const __m256i packed = _mm256_permute4x64_epi64(_mm256_packus_epi32(v, v),
+								_MM_SHUFFLE(3, 1, 2, 0));
+		_mm_storeu_si128(reinterpret_cast<__m128i *>(r + x),
+				 _mm256_castsi256_si128(packed));
+	}
+	return x;
+}
+
 } // namespace handtrack::simd
