@@ -30,10 +30,6 @@ std::size_t haar_stage_row_avx2(const std::int32_t *row, int step, const float *
 void haar_integral_row_avx2(const std::uint8_t *p, int w, const std::int32_t *sum_above,
 			    const std::uint32_t *sq_above, std::int32_t *sum_row,
 			    std::uint32_t *sq_row);
-// resize_row's interpolated pixels from x = begin on, eight at a time while the four bytes
-// at each source offset lie within the sw of the row; returns where it stopped.
-int haar_resize_row_avx2(const std::uint8_t *s, int sw, int begin, int end, const int *xo,
-			 const int *xc, std::uint16_t *r);
 // HaarCascade::gate_row for the windows [0, returned) of n, a multiple of 8.
 std::size_t haar_gate_row_avx2(const std::int32_t *sum_row, const std::uint32_t *sq_row, int step,
 			       const int *inner, double inner_area, std::size_t n, float *norm,
@@ -72,20 +68,13 @@ template <class T> inline T rect_sum(const T *p, const int o[4])
 
 // One horizontal pass of the exact bilinear resize: 8.8 fixed point, as OpenCV's
 // ufixedpoint16 rows; left of min_x the first pixel, from max_x the last offset's.
-void resize_row(const std::uint8_t *s, int sw, int dw, int min_x, int max_x, const int *xo,
-		const int *xc, std::uint16_t *r)
+void resize_row(const std::uint8_t *s, int dw, int min_x, int max_x, const int *xo, const int *xc,
+		std::uint16_t *r)
 {
 	int x = 0;
 	const std::uint16_t first = std::uint16_t(s[0] << 8);
 	for (; x < min_x; ++x)
 		r[x] = first;
-#if defined(HANDTRACK_HAAR_AVX2)
-	static const bool avx2 = isa_available(Isa::Avx2);
-	if (avx2)
-		x = simd::haar_resize_row_avx2(s, sw, x, max_x, xo, xc, r);
-#else
-	(void)sw;
-#endif
 	for (; x < max_x; ++x) {
 		const int c1 = xc[x];
 		const std::uint8_t *p = s + xo[x];
@@ -173,8 +162,7 @@ void linear_exact_resize(const cv::Mat &src, cv::Size size, std::uint8_t *dst, s
 		// Replace the one that is not the other needed row (the lower index is older).
 		const int k = tag[0] < tag[1] ? 0 : 1;
 		tag[k] = sy;
-		resize_row(src.ptr<std::uint8_t>(sy), sw, dw, min_x, max_x, x_offset, x_coeff,
-			   row[k]);
+		resize_row(src.ptr<std::uint8_t>(sy), dw, min_x, max_x, x_offset, x_coeff, row[k]);
 		return row[k];
 	};
 	for (int y = 0; y < dh; ++y) {

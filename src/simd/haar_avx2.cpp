@@ -214,28 +214,4 @@ void haar_integral_row_avx2(const std::uint8_t *p, int w, const std::int32_t *su
 	}
 }
 
-int haar_resize_row_avx2(const std::uint8_t *s, int sw, int begin, int end, const int *xo,
-			 const int *xc, std::uint16_t *r)
-{
-	const __m256i bytes = _mm256_set1_epi32(0xff), one = _mm256_set1_epi32(256);
-	int x = begin;
-	for (; x + 8 <= end && xo[x + 7] + 4 <= sw; x += 8) {
-		// Each lane's two source pixels from one unaligned 32-bit load.
-		const __m256i at = _mm256_loadu_si256(reinterpret_cast<const __m256i *>(xo + x));
-		const __m256i g = _mm256_i32gather_epi32(reinterpret_cast<const int *>(s), at, 1);
-		const __m256i c1 = _mm256_loadu_si256(reinterpret_cast<const __m256i *>(xc + x));
-		const __m256i p0 = _mm256_and_si256(g, bytes),
-			      p1 = _mm256_and_si256(_mm256_srli_epi32(g, 8), bytes);
-		const __m256i v =
-			_mm256_add_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(one, c1), p0),
-					 _mm256_mullo_epi32(c1, p1));
-		// At most 255 * 256: the low 16 bits of each lane, in order.
-		const __m256i packed = _mm256_permute4x64_epi64(_mm256_packus_epi32(v, v),
-								_MM_SHUFFLE(3, 1, 2, 0));
-		_mm_storeu_si128(reinterpret_cast<__m128i *>(r + x),
-				 _mm256_castsi256_si128(packed));
-	}
-	return x;
-}
-
 } // namespace handtrack::simd
