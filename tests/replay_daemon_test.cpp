@@ -102,12 +102,15 @@ TEST_F(ReplayDaemonTest, ReplayIsPacedToTheRecordedStampsAndReportsThem)
 		EXPECT_EQ(reports[i]["frame"], i);
 		EXPECT_EQ(reports[i]["t_capture_ns"], 5000000000 + std::int64_t(i) * 100000000);
 	}
-	// Frame 9 is due 0.7 s after frame 2. From frame 2 on: the first frames also carry the
-	// tracker's start-up (far longer under ThreadSanitizer), which only shortens the span
-	// between publish times; tracking time varies by a few milliseconds a frame after.
+	// Frame 9 is due 0.4 s after frame 5; replayed as fast as it can go, the span would be
+	// four frames' tracking. From frame 5 on: the first frames also carry the tracker's
+	// start-up (far longer under the sanitizers, and longer still when another test shares
+	// the two cores: under AddressSanitizer with ctest -j2, frame 2 was once published
+	// 73 ms after it was due), which only shortens the span between publish times, and
+	// the frames after catch up; tracking time varies by a few milliseconds a frame after.
 	const std::int64_t span = reports[9]["t_publish_ns"].get<std::int64_t>() -
-				  reports[2]["t_publish_ns"].get<std::int64_t>();
-	EXPECT_GT(span, 650000000) << span;
+				  reports[5]["t_publish_ns"].get<std::int64_t>();
+	EXPECT_GT(span, 350000000) << span;
 }
 
 TEST_F(ReplayDaemonTest, ACorruptRecordIsCountedAndSkipped)
