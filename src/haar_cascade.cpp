@@ -329,11 +329,6 @@ inline float stump_value(const std::int32_t *sum, const int (&o)[3][4], const fl
 	return v * norm;
 }
 
-} // namespace
-
-namespace
-{
-
 // The stage's sum for the window at p, OpenCV's: each stump's leaf added in order, in double.
 double stage_sum(const std::int32_t *p, const HaarCascade::Node *node, int count, float norm)
 {

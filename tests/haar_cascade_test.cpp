@@ -316,22 +316,35 @@ TEST(HaarCascade, ScalarStumpsGiveTheSameRectangles)
 		GTEST_SKIP() << "no AVX2 here: only the scalar stumps run";
 	cv::CascadeClassifier reference(cascade_path);
 	ASSERT_FALSE(reference.empty());
-	HaarCascade scalar;
+	HaarCascade scalar, vector;
 	ASSERT_TRUE(scalar.load(cascade_path));
+	ASSERT_TRUE(vector.load(cascade_path));
 	scalar.use_simd(false);
 	test::OneThread one;
 	int frames = 0;
-	test::for_eval_frames(
-		{15, 65}, [&](const std::string &clip, int index, const cv::Mat &bgr) {
-			cv::Mat grey, g;
-			cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-			cv::resize(grey, g, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
-			for (const Search &s :
-			     {Search{}, Search{{30, 30}, {90, 90}, cv::Rect(50, 0, 220, 180)}})
-				expect_same(reference, scalar, g, s,
-					    clip + " frame " + std::to_string(index));
-			++frames;
-		});
+	test::for_eval_frames({15, 65}, [&](const std::string &clip, int index,
+					    const cv::Mat &bgr) {
+		cv::Mat grey, g;
+		cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+		cv::resize(grey, g, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
+		for (const Search &s :
+		     {Search{}, Search{{30, 30}, {90, 90}, cv::Rect(50, 0, 220, 180)}})
+			expect_same(reference, scalar, g, s,
+				    clip + " frame " + std::to_string(index));
+		// Ungrouped (no neighbours asked for), every window that passes every
+		// stage comes out, in scan order: the vector gate, integral rows and
+		// stages decide each window as the scalar loop does. The view's rows
+		// are strided, and the smallest window puts scales past a factor of 2
+		// (step 1) in the list as well.
+		for (const cv::Rect &roi : {cv::Rect(0, 0, 320, 240), cv::Rect(37, 11, 201, 163)}) {
+			std::vector<cv::Rect> a, b;
+			scalar.detect(g(roi), a, 1.1, 0, cv::Size(24, 24));
+			vector.detect(g(roi), b, 1.1, 0, cv::Size(24, 24));
+			EXPECT_EQ(a, b) << clip << " frame " << index << ", " << roi;
+			EXPECT_FALSE(a.empty()) << clip << " frame " << index;
+		}
+		++frames;
+	});
 	if (frames == 0)
 		GTEST_SKIP() << "no eval clips under " << test::data_dir();
 }

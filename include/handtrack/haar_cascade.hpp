@@ -106,14 +106,14 @@ private:
 	};
 	void size_worker(Worker &w) const;
 	void scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const;
-	// pass[j]: whether window j of n passes the stage, for a row of windows (window j at
-	// row + j * step, step 1 or 2), or for windows at sum + offset[j] (offsets increasing,
-	// step apart along a row or more).
 	void integral_row(const std::uint8_t *p, int w, const std::int32_t *sum_above,
 			  const std::uint32_t *sq_above, std::int32_t *sum_row,
 			  std::uint32_t *sq_row) const;
 	void gate_row(const std::int32_t *sum_row, const std::uint32_t *sq_row, int step,
 		      float *norm, std::uint8_t *gate, std::size_t n) const;
+	// pass[j]: whether window j of n passes the stage, for a row of windows (window j at
+	// row + j * step, step 1 or 2), or for windows at sum + offset[j] (offsets increasing,
+	// step apart along a row or more).
 	void stage_row(const std::int32_t *row, int step, const float *norm, std::uint8_t *pass,
 		       std::size_t n, const Stage &stage) const;
 	void stage_over(const std::int32_t *sum, const int *offset, int step, const float *norm,
