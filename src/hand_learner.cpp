@@ -5,37 +5,45 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 
 namespace handtrack
 {
 
-HandLearner::HandLearner(const LearningConfig &config, Kernels kernels)
+HandLearner::HandLearner(const LearningConfig &config, Kernels kernels, RowPool *pool)
     : config_(config), kernels_(kernels),
       databases_{FeatureDatabase(config.capacity, config.flann_trees, config.flann_checks,
 				 config.rebuild_fraction, kernels),
 		 FeatureDatabase(config.capacity, config.flann_trees, config.flann_checks,
 				 config.rebuild_fraction, kernels)},
-      sift_(cv::SIFT::create(config.sift_features, 3, config.sift_contrast))
+      sift_(cv::SIFT::create(config.sift_features, 3, config.sift_contrast)), pool_(pool)
 {
-	if (kernels != Kernels::Fast || config.max_region <= 0)
+	own_sift_ = kernels == Kernels::Fast && config.max_region > 0;
+	extractors_.resize(own_sift_ && pool ? size_t(pool->threads()) : 1);
+	if (!own_sift_)
 		return;
 	SiftParams p;
 	p.max_features = config.sift_features;
 	p.contrast_threshold = config.sift_contrast;
-	own_sift_ = std::make_unique<Sift>(p, cv::Size(config.max_region, config.max_region));
-	// Regions of a 320x240 frame shrunk to max_region; a larger one grows the buffers once.
-	area_resize_.reserve(cv::Size(320, 240), cv::Size(config.max_region, config.max_region));
+	for (Extractor &e : extractors_) {
+		e.sift = std::make_unique<Sift>(p, cv::Size(config.max_region, config.max_region));
+		// Regions of a 320x240 frame shrunk to max_region; a larger one grows the buffers
+		// once.
+		e.area_resize.reserve(cv::Size(320, 240),
+				      cv::Size(config.max_region, config.max_region));
+		e.keypoints.reserve(size_t(e.sift->capacity()));
+	}
 	// Everything a frame fills, at its largest: the regions a frame can ask about (each
 	// hand's own and its candidates'), their keypoints, the lookups' answers.
-	const size_t cap = size_t(own_sift_->capacity());
+	const size_t cap = size_t(extractors_[0].sift->capacity());
 	regions_.resize(size_t(2 * config.max_candidates + 2));
 	for (Features &f : regions_) {
 		f.at.reserve(cap);
 		f.storage.create(int(cap), FeatureDatabase::kDescriptorSize, CV_32F);
 	}
-	keypoints_.reserve(cap);
+	pending_.reserve(regions_.size());
 	matches_.reserve(cap);
 	keep_.reserve(cap);
 	drop_.reserve(cap);
@@ -59,6 +67,22 @@ void HandLearner::set_frame(const cv::Mat &grey, const cv::Mat *source, double s
 	source_scale_ = source_scale;
 	frame_ = frame;
 	regions_used_ = 0;
+	// Every extractor's crop buffers for a region as large as the frames it reads, with the
+	// first frame of a size: extract()'s bands must not grow them (nor allocate) later.
+	if (!own_sift_)
+		return;
+	cv::Size most = grey.size();
+	if (source)
+		most = cv::Size(std::max(most.width, source->cols),
+				std::max(most.height, source->rows));
+	if (most.width <= reserved_.width && most.height <= reserved_.height)
+		return;
+	reserved_ = cv::Size(std::max(most.width, reserved_.width),
+			     std::max(most.height, reserved_.height));
+	for (Extractor &e : extractors_) {
+		e.crop_buffer.create(reserved_, CV_8UC1);
+		e.area_resize.reserve(reserved_, cv::Size(config_.max_region, config_.max_region));
+	}
 }
 
 cv::Rect HandLearner::region(const cv::Rect &box, double enlarge, const cv::Size &frame)
@@ -69,34 +93,77 @@ cv::Rect HandLearner::region(const cv::Rect &box, double enlarge, const cv::Size
 	return grown & cv::Rect(cv::Point(), frame);
 }
 
-void HandLearner::grey_crop(const cv::Mat &bgr)
+void HandLearner::grey_crop(const cv::Mat &bgr, Extractor &e) const
 {
 	if (kernels_ != Kernels::Fast) {
-		cv::cvtColor(bgr, crop_grey_, cv::COLOR_BGR2GRAY);
+		cv::cvtColor(bgr, e.crop_grey, cv::COLOR_BGR2GRAY);
 		return;
 	}
 	// A view of a buffer that only grows, so a region no larger than any before allocates
 	// nothing.
-	if (crop_buffer_.cols < bgr.cols || crop_buffer_.rows < bgr.rows)
-		crop_buffer_.create(std::max(crop_buffer_.rows, bgr.rows),
-				    std::max(crop_buffer_.cols, bgr.cols), CV_8UC1);
-	crop_grey_ = crop_buffer_(cv::Rect(0, 0, bgr.cols, bgr.rows));
-	grey_of_bgr(bgr, crop_grey_);
+	if (e.crop_buffer.cols < bgr.cols || e.crop_buffer.rows < bgr.rows)
+		e.crop_buffer.create(std::max(e.crop_buffer.rows, bgr.rows),
+				     std::max(e.crop_buffer.cols, bgr.cols), CV_8UC1);
+	e.crop_grey = e.crop_buffer(cv::Rect(0, 0, bgr.cols, bgr.rows));
+	grey_of_bgr(bgr, e.crop_grey);
+}
+
+long HandLearner::cached(const Cluster &c) const
+{
+	for (size_t i = 0; i < regions_used_; ++i)
+		if (regions_[i].label == c.label && regions_[i].box == c.box)
+			return long(i);
+	return -1;
+}
+
+size_t HandLearner::claim(const Cluster &c)
+{
+	if (regions_used_ == regions_.size())
+		regions_.emplace_back();
+	Features &f = regions_[regions_used_];
+	f.label = c.label;
+	f.box = c.box;
+	f.at.clear();
+	return regions_used_++;
 }
 
 const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const Cluster &c)
 {
-	for (size_t i = 0; i < regions_used_; ++i)
-		if (regions_[i].label == c.label && regions_[i].box == c.box)
-			return regions_[i];
-	if (regions_used_ == regions_.size())
-		regions_.emplace_back();
-	Features &f = regions_[regions_used_++];
-	f.label = c.label;
-	f.box = c.box;
-	f.at.clear();
+	const long i = cached(c);
+	if (i >= 0)
+		return regions_[size_t(i)];
+	Features &f = regions_[claim(c)];
+	fill(f, labels, extractors_[0]);
+	return f;
+}
 
-	const cv::Rect r = region(c.box, config_.box_enlarge, grey_.size());
+void HandLearner::extract(const cv::Mat &labels, const std::vector<Cluster> &clusters,
+			  const std::vector<int> &which)
+{
+	pending_.clear();
+	for (int ci : which) {
+		const Cluster &c = clusters[size_t(ci)];
+		if (cached(c) < 0)
+			pending_.push_back(claim(c));
+	}
+	if (pending_.empty())
+		return;
+	// Each band takes the next region not yet taken; a region's features do not depend
+	// on which band's Sift extracts them.
+	std::atomic<size_t> next{0};
+	auto body = [&](int band, int, int) {
+		for (size_t k; (k = next.fetch_add(1)) < pending_.size();)
+			fill(regions_[pending_[k]], labels, extractors_[size_t(band)]);
+	};
+	if (pool_ && extractors_.size() > 1 && pending_.size() > 1)
+		pool_->run(pool_->threads(), body);
+	else
+		body(0, 0, 0);
+}
+
+void HandLearner::fill(Features &f, const cv::Mat &labels, Extractor &e)
+{
+	const cv::Rect r = region(f.box, config_.box_enlarge, grey_.size());
 	// Where the region is read: the processing frame, or the captured one.
 	cv::Rect src = r;
 	double to_processing = 1.0; // processing pixels per pixel of the read region
@@ -107,16 +174,16 @@ const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const 
 			       int(std::ceil(r.height * k))) &
 		      cv::Rect(cv::Point(), source_->size());
 		if (src.empty())
-			crop_grey_.release();
+			e.crop_grey.release();
 		else
-			grey_crop((*source_)(src));
+			grey_crop((*source_)(src), e);
 		to_processing = source_scale_;
 	} else if (kernels_ == Kernels::Fast) {
-		crop_grey_ = grey_(r); // SIFT reads a view as well as a copy
+		e.crop_grey = grey_(r); // SIFT reads a view as well as a copy
 	} else {
-		grey_(r).copyTo(crop_grey_);
+		grey_(r).copyTo(e.crop_grey);
 	}
-	const cv::Mat *image = &crop_grey_;
+	const cv::Mat *image = &e.crop_grey;
 	double shrink = 1.0; // read-region pixels per SIFT pixel
 	const int longer = std::max(src.width, src.height);
 	if (config_.max_region > 0 && longer > config_.max_region) {
@@ -125,19 +192,20 @@ const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const 
 				    std::max(1, cvRound(src.height / shrink)));
 		// The same pixels; cv::resize builds its tables on the heap on every call.
 		if (kernels_ != Kernels::Fast ||
-		    !area_resize_.resize(crop_grey_, size, 0, 0, crop_scaled_))
-			cv::resize(crop_grey_, crop_scaled_, size, 0, 0, cv::INTER_AREA);
-		image = &crop_scaled_;
+		    !e.area_resize.resize(e.crop_grey, size, 0, 0, e.crop_scaled))
+			cv::resize(e.crop_grey, e.crop_scaled, size, 0, 0, cv::INTER_AREA);
+		image = &e.crop_scaled;
 	}
-	keypoints_.clear();
+	std::vector<cv::KeyPoint> &keypoints = e.keypoints;
+	keypoints.clear();
 	if (image->cols < 8 || image->rows < 8) {
 		f.descriptors.release();
-	} else if (own_sift_) {
+	} else if (e.sift) {
 		cv::Mat found;
-		const int n = own_sift_->detect_and_compute(*image, keypoints_, found);
+		const int n = e.sift->detect_and_compute(*image, keypoints, found);
 		// The next call overwrites Sift's rows: this region's are kept with it.
 		if (f.storage.empty())
-			f.storage.create(own_sift_->capacity(), FeatureDatabase::kDescriptorSize,
+			f.storage.create(e.sift->capacity(), FeatureDatabase::kDescriptorSize,
 					 CV_32F);
 		if (n > 0) {
 			f.descriptors = f.storage.rowRange(0, n);
@@ -147,10 +215,10 @@ const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const 
 		}
 		++sift_runs_;
 	} else {
-		sift_->detectAndCompute(*image, cv::noArray(), keypoints_, f.descriptors);
+		sift_->detectAndCompute(*image, cv::noArray(), keypoints, f.descriptors);
 		++sift_runs_;
 	}
-	for (const cv::KeyPoint &k : keypoints_) {
+	for (const cv::KeyPoint &k : keypoints) {
 		const double x = (src.x + k.pt.x * shrink) * to_processing;
 		const double y = (src.y + k.pt.y * shrink) * to_processing;
 		f.at.emplace_back(std::clamp(cvFloor(x), 0, labels.cols - 1),
@@ -158,7 +226,6 @@ const HandLearner::Features &HandLearner::features(const cv::Mat &labels, const 
 	}
 	if (f.descriptors.rows != int(f.at.size()))
 		f.descriptors.release(), f.at.clear();
-	return f;
 }
 
 int HandLearner::learn(Side s, const cv::Mat &labels, const Cluster &c)

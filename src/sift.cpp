@@ -4,7 +4,9 @@
 #include <cfloat>
 #include <cmath>
 #include <cstddef>
+#include <cstdlib>
 #include <cstring>
+#include <new>
 
 namespace handtrack
 {
@@ -244,8 +246,18 @@ Sift::Sift(const SiftParams &params, cv::Size max_image)
 	const size_t w = size_t(max_image_.width) * 2, h = size_t(max_image_.height) * 2;
 	// Gaussian images 1..layers, and a scratch plane for image 0 (the octave's base) and
 	// images layers + 1 and + 2, which only their differences read.
-	gauss_.assign(size_t(layers_) + 1, std::vector<float>(w * h));
-	dog_.assign(size_t(layers_) + 2, std::vector<float>(w * h));
+	// calloc's fresh pages: a plane is resident only as far as the regions given reach
+	// (two Sifts, one per learning thread, would otherwise hold 7.4 MB from the start).
+	const auto plane = [n = w * h] {
+		Plane p(static_cast<float *>(std::calloc(n, sizeof(float))));
+		if (!p)
+			throw std::bad_alloc();
+		return p;
+	};
+	for (size_t i = 0; i <= size_t(layers_); ++i)
+		gauss_.push_back(plane());
+	for (size_t i = 0; i < size_t(layers_) + 2; ++i)
+		dog_.push_back(plane());
 	tmp_.resize((2 * size_t(max_radius) + 1) * w); // the blur's ring
 	column_row_.resize(w);
 	doubled_rows_.resize(2 * w);
@@ -430,7 +442,7 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 		}
 		out[2 * n - 1] = in[n - 1];
 	};
-	float *base = gauss_[0].data();
+	float *base = gauss_[0].get();
 	float *ra = doubled_rows_.data(), *rb = doubled_rows_.data() + w0;
 	for (int y = 0; y < h0; ++y) {
 		const int i = y / 2;
@@ -460,18 +472,18 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 		// last by the blur into image 1, and layers + 1 by the blur into layers + 2 (in
 		// place).
 		const auto image = [&](int i) {
-			return gauss_[i <= layers_ ? size_t(i) : 0].data();
+			return gauss_[i <= layers_ ? size_t(i) : 0].get();
 		};
 		for (int i = 1; i < layers_ + 3; ++i)
 			blur(image(i - 1), image(i), w, h, kernels_[size_t(i)],
-			     dog_[size_t(i) - 1].data());
+			     dog_[size_t(i) - 1].get());
 		const size_t n = size_t(w) * size_t(h);
 		// The next octave starts from the image of twice the base blur, every other
 		// pixel, in the scratch plane: no later step of this octave reads it.
 		const int nw = w / 2, nh = h / 2;
 		if (o + 1 < octaves) {
-			const float *src = gauss_[size_t(layers_)].data();
-			float *dst = gauss_[0].data();
+			const float *src = gauss_[size_t(layers_)].get();
+			float *dst = gauss_[0].get();
 			for (int y = 0; y < nh; ++y)
 				for (int x = 0; x < nw; ++x)
 					dst[size_t(y) * nw + x] = src[size_t(2 * y) * w + 2 * x];
@@ -479,9 +491,9 @@ int Sift::detect_and_compute(const cv::Mat &grey, std::vector<cv::KeyPoint> &key
 
 		std::memset(emitted_.data(), 0, n * size_t(layers_) / 8 + 1);
 		for (int layer = 1; layer <= layers_; ++layer) {
-			const float *prev = dog_[size_t(layer) - 1].data();
-			const float *cur = dog_[size_t(layer)].data();
-			const float *next = dog_[size_t(layer) + 1].data();
+			const float *prev = dog_[size_t(layer) - 1].get();
+			const float *cur = dog_[size_t(layer)].get();
+			const float *next = dog_[size_t(layer) + 1].get();
 			for (int r = kBorder; r < h - kBorder; ++r) {
 				const size_t row = size_t(r) * w;
 				// A first test against the 6 nearest neighbours, which
@@ -546,11 +558,9 @@ bool Sift::refine(int w, int h, Peak &p) const
 	float xc = 0, xr = 0, xi = 0;
 	int step = 0;
 	for (; step < kMaxSteps; ++step) {
-		const float *cur = dog_[size_t(p.layer)].data() + size_t(p.r) * s + size_t(p.c);
-		const float *prev =
-			dog_[size_t(p.layer) - 1].data() + size_t(p.r) * s + size_t(p.c);
-		const float *next =
-			dog_[size_t(p.layer) + 1].data() + size_t(p.r) * s + size_t(p.c);
+		const float *cur = dog_[size_t(p.layer)].get() + size_t(p.r) * s + size_t(p.c);
+		const float *prev = dog_[size_t(p.layer) - 1].get() + size_t(p.r) * s + size_t(p.c);
+		const float *next = dog_[size_t(p.layer) + 1].get() + size_t(p.r) * s + size_t(p.c);
 		const float gx = (cur[1] - cur[-1]) * d1;
 		const float gy = (cur[s] - cur[-s]) * d1;
 		const float gs = (next[0] - prev[0]) * d1;
@@ -592,9 +602,9 @@ bool Sift::refine(int w, int h, Peak &p) const
 	if (step >= kMaxSteps)
 		return false;
 
-	const float *cur = dog_[size_t(p.layer)].data() + size_t(p.r) * s + size_t(p.c);
-	const float *prev = dog_[size_t(p.layer) - 1].data() + size_t(p.r) * s + size_t(p.c);
-	const float *next = dog_[size_t(p.layer) + 1].data() + size_t(p.r) * s + size_t(p.c);
+	const float *cur = dog_[size_t(p.layer)].get() + size_t(p.r) * s + size_t(p.c);
+	const float *prev = dog_[size_t(p.layer) - 1].get() + size_t(p.r) * s + size_t(p.c);
+	const float *next = dog_[size_t(p.layer) + 1].get() + size_t(p.r) * s + size_t(p.c);
 	const float gx = (cur[1] - cur[-1]) * d1;
 	const float gy = (cur[s] - cur[-s]) * d1;
 	const float gs = (next[0] - prev[0]) * d1;
@@ -802,7 +812,7 @@ void Sift::emit(const Peak &p, int w, int h)
 			      (float(p.r) + p.xr) * float(1 << o));
 	const int packed = o + (p.layer << 8) + (round_half_even((p.xi + 0.5f) * 255) << 16);
 
-	const float *img = gauss_[size_t(p.layer)].data();
+	const float *img = gauss_[size_t(p.layer)].get();
 	const float scl = size2 * 0.5f / float(1 << o);
 	const float top = orientation_histogram(img, w, h, p.c, p.r,
 						round_half_even(kOriRadius * scl), kOriSigma * scl);

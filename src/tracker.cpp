@@ -72,7 +72,8 @@ struct Tracker::Impl {
 	std::array<HandEvent, 2> events{};
 	std::array<std::int64_t, 2> lost_for{0, 0}; // frames since the hand was last active
 	std::vector<int> pool, votes;
-	std::array<std::vector<int>, 2> hand_votes; // recover()'s, per hand
+	std::vector<int> learning_clusters = std::vector<int>(2); // learn_hands()'s regions
+	std::array<std::vector<int>, 2> hand_votes;               // recover()'s, per hand
 	TrackerStats stats;
 
 	std::int64_t frame = 0;
@@ -203,6 +204,8 @@ struct Tracker::Impl {
 					continue;
 				}
 			}
+			if (!learner->database(s).empty())
+				learner->extract(dbg.labels, found, pool);
 			learner->vote(s, dbg.labels, found, pool, votes);
 			const int best = unique_best(votes, 1);
 			if (best < 0)
@@ -248,13 +251,23 @@ struct Tracker::Impl {
 				    assoc.cluster[0] >= 0 && assoc.cluster[0] == assoc.cluster[1];
 		if (shared)
 			return;
+		// Both hands' regions extracted side by side, then learnt in turn.
+		std::array<int, 2> learnt{-1, -1};
+		learning_clusters.clear();
 		for (Side s : kSides) {
 			const int c = assoc.cluster[index(s)];
 			if (!hands.active(s) || c < 0 || events[index(s)] == HandEvent::Voted)
 				continue;
-			if (is_hand(found[size_t(c)]))
-				learner->learn(s, dbg.labels, found[size_t(c)]);
+			if (is_hand(found[size_t(c)])) {
+				learnt[size_t(index(s))] = c;
+				learning_clusters.push_back(c);
+			}
 		}
+		learner->extract(dbg.labels, found, learning_clusters);
+		for (Side s : kSides)
+			if (learnt[size_t(index(s))] >= 0)
+				learner->learn(s, dbg.labels,
+					       found[size_t(learnt[size_t(index(s))])]);
 	}
 
 	// DTL: a lost hand with a database is re-acquired on the candidate whose
@@ -276,6 +289,11 @@ struct Tracker::Impl {
 				std::swap(pool[j], pool[j - 1]);
 		if (pool.size() > size_t(lc.max_candidates))
 			pool.resize(size_t(lc.max_candidates));
+		bool votes_ahead = false;
+		for (Side s : kSides)
+			votes_ahead |= !hands.active(s) && !learner->database(s).empty();
+		if (votes_ahead)
+			learner->extract(labels, cs, pool);
 		for (Side s : kSides) {
 			const int h = index(s);
 			if (hands.active(s) || learner->database(s).empty() || pool.empty())
@@ -617,7 +635,8 @@ std::unique_ptr<Tracker> Tracker::create(const Config &config, std::string *erro
 	if (config.mode == Mode::DTL)
 		t->impl_->learner = std::make_unique<HandLearner>(
 			config.learning,
-			config.reference_learning ? Kernels::Reference : config.kernels);
+			config.reference_learning ? Kernels::Reference : config.kernels,
+			&t->impl_->rows);
 	return t;
 }
 

@@ -2,11 +2,16 @@
 // a textured wristband beside a plain skin-coloured disc. Votes are checked
 // against a reference computed here with brute-force matching.
 #include "handtrack/hand_learner.hpp"
+#include "handtrack/row_pool.hpp"
+#include "test_data.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <cstring>
 #include <limits>
+#include <string>
 
 namespace
 {
@@ -262,4 +267,83 @@ TEST(HandLearner, ReadsTheCapturedFrameAtItsOwnResolution)
 	learner.vote(Side::Right, f1.labels, f1.clusters, {0, 1}, votes);
 	EXPECT_GE(votes[0], 10);
 	EXPECT_GT(votes[0], votes[1]);
+}
+
+// extract() on two threads, each region on whichever band takes it with that band's own
+// Sift, against the same calls one region after another on one thread: the same features,
+// so the same databases, bit for bit, and the same votes; on real frames (the largest skin
+// components of each eval clip's frames 0 and 60, read from the captured frame).
+TEST(HandLearnerOnTwoThreads, ExtractGivesTheFeaturesOneThreadGives)
+{
+	LearningConfig c = config();
+	c.max_region = 160;
+	c.source_resolution = true;
+	c.flann_trees = 0;
+	handtrack::RowPool pool(2);
+	HandLearner serial(c, handtrack::Kernels::Fast), pooled(c, handtrack::Kernels::Fast, &pool);
+	int frames = 0, compared = 0;
+	handtrack::test::for_eval_frames({0, 60}, [&](const std::string &clip, int i,
+						      const cv::Mat &bgr) {
+		SCOPED_TRACE(clip + " frame " + std::to_string(i));
+		cv::Mat small, grey, stats, centroids, labels;
+		cv::resize(bgr, small, cv::Size(bgr.cols / 2, bgr.rows / 2), 0, 0, cv::INTER_AREA);
+		cv::cvtColor(small, grey, cv::COLOR_BGR2GRAY);
+		const int n =
+			cv::connectedComponentsWithStats(handtrack::test::skin_mask_by_hue(small),
+							 labels, stats, centroids, 8, CV_32S);
+		std::vector<Cluster> clusters;
+		for (int l = 1; l < n; ++l) {
+			if (stats.at<int>(l, cv::CC_STAT_AREA) < 60)
+				continue;
+			Cluster k;
+			k.label = l;
+			k.box = cv::Rect(stats.at<int>(l, cv::CC_STAT_LEFT),
+					 stats.at<int>(l, cv::CC_STAT_TOP),
+					 stats.at<int>(l, cv::CC_STAT_WIDTH),
+					 stats.at<int>(l, cv::CC_STAT_HEIGHT));
+			k.area = stats.at<int>(l, cv::CC_STAT_AREA);
+			clusters.push_back(k);
+		}
+		std::sort(clusters.begin(), clusters.end(),
+			  [](const Cluster &a, const Cluster &b) { return a.area > b.area; });
+		if (clusters.size() > 4)
+			clusters.resize(4);
+		if (clusters.size() < 2)
+			return;
+		std::vector<int> all(clusters.size());
+		for (size_t k = 0; k < all.size(); ++k)
+			all[k] = int(k);
+		++frames;
+		for (HandLearner *l : {&serial, &pooled}) {
+			l->set_frame(grey, &bgr, 0.5, frames);
+			if (l == &pooled)
+				l->extract(labels, clusters, {0, 1});
+			l->learn(Side::Right, labels, clusters[0]);
+			l->learn(Side::Left, labels, clusters[1]);
+			l->forget_regions();
+			if (l == &pooled)
+				l->extract(labels, clusters, all);
+		}
+		for (Side s : {Side::Right, Side::Left}) {
+			std::vector<int> one, two;
+			serial.vote(s, labels, clusters, all, one);
+			pooled.vote(s, labels, clusters, all, two);
+			EXPECT_EQ(one, two);
+			const handtrack::FeatureDatabase &a = serial.database(s),
+							 &b = pooled.database(s);
+			ASSERT_EQ(a.size(), b.size());
+			for (int e = 0; e < a.capacity(); ++e) {
+				ASSERT_EQ(a.live(e), b.live(e));
+				if (a.live(e) && std::memcmp(a.descriptor(e), b.descriptor(e),
+							     128 * sizeof(float)) == 0)
+					++compared;
+				else if (a.live(e))
+					ADD_FAILURE() << "entry " << e << " differs";
+			}
+		}
+		EXPECT_EQ(serial.sift_runs(), pooled.sift_runs());
+	});
+	if (frames == 0)
+		GTEST_SKIP() << "no eval clips under " << handtrack::test::data_dir();
+	EXPECT_GT(compared, 100);
 }

@@ -30,7 +30,8 @@
 // Output: keypoints, and descriptors as rows of a buffer the object owns (the next call
 // overwrites them). State: one octave's Gaussian and difference images at a time (the
 // doubled first octave's size: 2 max_image, 9 float planes with 3 layers, 3.7 MB for
-// 160x160), the keypoint and descriptor buffers (capacity() rows, 0.95 MB by default).
+// 160x160, of which only what the largest image given so far covers is resident), the
+// keypoint and descriptor buffers (capacity() rows, 0.95 MB by default).
 // Cost: 3.4 ms for a 160x160 region here, 0.76 to 0.87 of cv::SIFT's at one thread
 // (bench/sift_bench.cpp, docs/results/performance.md): a third the Gaussian blurs, a
 // quarter the descriptors. Single-threaded and deterministic: the AVX2 builds of its loops
@@ -40,6 +41,8 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <cstdlib>
+#include <memory>
 #include <vector>
 
 namespace handtrack
@@ -107,9 +110,13 @@ private:
 	Kernel base_kernel_;
 	std::vector<Kernel> kernels_; // kernels_[i] blurs Gaussian image i - 1 into i
 
+	struct Free {
+		void operator()(float *p) const { std::free(p); }
+	};
+	using Plane = std::unique_ptr<float[], Free>;
 	// One octave's Gaussian images 1..layers (0: scratch) and differences, each sized for
 	// the doubled input.
-	std::vector<std::vector<float>> gauss_, dog_;
+	std::vector<Plane> gauss_, dog_;
 	std::vector<float> tmp_, row_, column_row_, doubled_rows_;
 	std::vector<const float *> lines_;  // a column pass's rows
 	std::vector<std::uint8_t> flags_;   // one row's candidate extrema
