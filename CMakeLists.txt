@@ -126,6 +126,14 @@ elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64|arm)")
 		set_source_files_properties(src/simd/colour_neon.cpp PROPERTIES COMPILE_OPTIONS -mfpu=neon)
 	endif()
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_COLOUR_NEON)
+	# HaarCascade's stages over eight windows (src/simd/haar_neon.cpp): AArch64 only, for
+	# the gate's double vectors.
+	if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+		target_sources(handtrack PRIVATE src/simd/haar_neon.cpp)
+		set_source_files_properties(src/simd/haar_neon.cpp PROPERTIES COMPILE_OPTIONS
+			-ffp-contract=off)
+		target_compile_definitions(handtrack PRIVATE HANDTRACK_HAAR_NEON)
+	endif()
 endif()
 
 add_executable(handtrack-tool tools/handtrack.cpp tools/detect_commands.cpp

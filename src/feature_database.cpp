@@ -1,5 +1,7 @@
 #include "handtrack/feature_database.hpp"
 
+#include "simd/avx2_clones.hpp"
+
 #include <opencv2/flann.hpp>
 
 #include <cmath>
@@ -32,13 +34,9 @@ inline float squared_l2(const float *a, const float *b)
 }
 
 // The nearest live row to query (a tie goes to the lowest row), -1 if none; *d2 its
-// squared distance. Built twice on x86-64, and the AVX2 build taken where the CPU has it.
-// Not under the sanitizers: the clones' IFUNC resolvers run before their runtimes start.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) &&                             \
-	!defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-int nearest_row(const float *query, const float *rows, const char *live, int count, float *d2)
+// squared distance. Built for AVX2 too (src/simd/avx2_clones.hpp).
+HANDTRACK_AVX2_CLONES int nearest_row(const float *query, const float *rows, const char *live,
+				      int count, float *d2)
 {
 	int best = -1;
 	float best_d2 = std::numeric_limits<float>::infinity();

@@ -18,22 +18,34 @@ namespace handtrack
 
 namespace simd
 {
-// src/simd/haar_avx2.cpp: HaarCascade::stage_over and stage_row for the windows
-// [0, returned) of n, a multiple of 8.
-std::size_t haar_stage_avx2(const std::int32_t *sum, const int *offset, int step, const float *norm,
-			    std::uint8_t *pass, std::size_t n, const HaarCascade::Node *node,
-			    int count, float threshold);
-std::size_t haar_stage_row_avx2(const std::int32_t *row, int step, const float *norm,
-				std::uint8_t *pass, std::size_t n, const HaarCascade::Node *node,
-				int count, float threshold);
+// The vector kernels of this build: src/simd/haar_avx2.cpp on x86-64, src/simd/haar_neon.cpp
+// on AArch64 (the same contracts).
+#if defined(HANDTRACK_HAAR_AVX2)
+#define HANDTRACK_HAAR_VECTOR(name) name##_avx2
+#elif defined(HANDTRACK_HAAR_NEON)
+#define HANDTRACK_HAAR_VECTOR(name) name##_neon
+#endif
+#if defined(HANDTRACK_HAAR_VECTOR)
+// HaarCascade::stage_over and stage_row for the windows [0, returned) of n, a multiple of 8.
+std::size_t HANDTRACK_HAAR_VECTOR(haar_stage)(const std::int32_t *sum, const int *offset, int step,
+					      const float *norm, std::uint8_t *pass, std::size_t n,
+					      const HaarCascade::Node *node, int count,
+					      float threshold);
+std::size_t HANDTRACK_HAAR_VECTOR(haar_stage_row)(const std::int32_t *row, int step,
+						  const float *norm, std::uint8_t *pass,
+						  std::size_t n, const HaarCascade::Node *node,
+						  int count, float threshold);
 // A row of the integral images (integral_row below), the same sums.
-void haar_integral_row_avx2(const std::uint8_t *p, int w, const std::int32_t *sum_above,
-			    const std::uint32_t *sq_above, std::int32_t *sum_row,
-			    std::uint32_t *sq_row);
+void HANDTRACK_HAAR_VECTOR(haar_integral_row)(const std::uint8_t *p, int w,
+					      const std::int32_t *sum_above,
+					      const std::uint32_t *sq_above, std::int32_t *sum_row,
+					      std::uint32_t *sq_row);
 // HaarCascade::gate_row for the windows [0, returned) of n, a multiple of 8.
-std::size_t haar_gate_row_avx2(const std::int32_t *sum_row, const std::uint32_t *sq_row, int step,
-			       const int *inner, double inner_area, std::size_t n, float *norm,
-			       std::uint8_t *gate);
+std::size_t HANDTRACK_HAAR_VECTOR(haar_gate_row)(const std::int32_t *sum_row,
+						 const std::uint32_t *sq_row, int step,
+						 const int *inner, double inner_area, std::size_t n,
+						 float *norm, std::uint8_t *gate);
+#endif
 } // namespace simd
 
 namespace
@@ -348,9 +360,10 @@ void HaarCascade::integral_row(const std::uint8_t *p, int w, const std::int32_t 
 			       const std::uint32_t *sq_above, std::int32_t *sum_row,
 			       std::uint32_t *sq_row) const
 {
-#if defined(HANDTRACK_HAAR_AVX2)
-	if (avx2_) {
-		simd::haar_integral_row_avx2(p, w, sum_above, sq_above, sum_row, sq_row);
+#if defined(HANDTRACK_HAAR_VECTOR)
+	if (simd_) {
+		simd::HANDTRACK_HAAR_VECTOR(haar_integral_row)(p, w, sum_above, sq_above, sum_row,
+							       sq_row);
 		return;
 	}
 #endif
@@ -374,10 +387,10 @@ void HaarCascade::gate_row(const std::int32_t *sum_row, const std::uint32_t *sq_
 			   float *norm, std::uint8_t *gate, std::size_t n) const
 {
 	std::size_t j = 0;
-#if defined(HANDTRACK_HAAR_AVX2)
-	if (avx2_)
-		j = simd::haar_gate_row_avx2(sum_row, sq_row, step, norm_, norm_area_, n, norm,
-					     gate);
+#if defined(HANDTRACK_HAAR_VECTOR)
+	if (simd_)
+		j = simd::HANDTRACK_HAAR_VECTOR(haar_gate_row)(sum_row, sq_row, step, norm_,
+							       norm_area_, n, norm, gate);
 #endif
 	for (; j < n; ++j) {
 		const std::int32_t s = rect_sum(sum_row + j * std::size_t(step), norm_);
@@ -396,10 +409,10 @@ void HaarCascade::stage_over(const std::int32_t *sum, const int *offset, int ste
 {
 	const Node *node = nodes_.data() + stage.first;
 	std::size_t j = 0;
-#if defined(HANDTRACK_HAAR_AVX2)
-	if (avx2_)
-		j = simd::haar_stage_avx2(sum, offset, step, norm, pass, n, node, stage.count,
-					  stage.threshold);
+#if defined(HANDTRACK_HAAR_VECTOR)
+	if (simd_)
+		j = simd::HANDTRACK_HAAR_VECTOR(haar_stage)(sum, offset, step, norm, pass, n, node,
+							    stage.count, stage.threshold);
 #else
 	(void)step;
 #endif
@@ -413,10 +426,10 @@ void HaarCascade::stage_row(const std::int32_t *row, int step, const float *norm
 {
 	const Node *node = nodes_.data() + stage.first;
 	std::size_t j = 0;
-#if defined(HANDTRACK_HAAR_AVX2)
-	if (avx2_)
-		j = simd::haar_stage_row_avx2(row, step, norm, pass, n, node, stage.count,
-					      stage.threshold);
+#if defined(HANDTRACK_HAAR_VECTOR)
+	if (simd_)
+		j = simd::HANDTRACK_HAAR_VECTOR(haar_stage_row)(row, step, norm, pass, n, node,
+								stage.count, stage.threshold);
 #endif
 	for (; j < n; ++j)
 		pass[j] = !(stage_sum(row + j * std::size_t(step), node, stage.count, norm[j]) <
@@ -427,6 +440,8 @@ bool HaarCascade::simd_available()
 {
 #if defined(HANDTRACK_HAAR_AVX2)
 	return isa_available(Isa::Avx2);
+#elif defined(HANDTRACK_HAAR_NEON)
+	return true; // NEON is part of AArch64 itself
 #else
 	return false;
 #endif
@@ -445,7 +460,7 @@ std::size_t HaarCascade::later_stages(const std::int32_t *sum, int step, int *of
 		// of a live window (their results unused), so that no stage ends in a scalar
 		// tail.
 		std::size_t lanes = live;
-		if (avx2_) {
+		if (simd_) {
 			lanes = (live + 7) / 8 * 8;
 			std::fill(offset + live, offset + lanes, offset[0]);
 			std::fill(norm + live, norm + lanes, norm[0]);
@@ -614,7 +629,7 @@ void HaarCascade::scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const
 	int *live_offset = w.live_offset.data();
 	float *live_norm = w.live_norm.data();
 	const Stage &first = stages_[0];
-	const std::size_t lanes = avx2_ ? (std::size_t(windows) + 7) / 8 * 8 : std::size_t(windows);
+	const std::size_t lanes = simd_ ? (std::size_t(windows) + 7) / 8 * 8 : std::size_t(windows);
 	std::size_t live = 0;
 	for (int y = 0; y < y_end; y += step) {
 		const std::int32_t *srow = sum + std::size_t(y) * stride;

@@ -1,5 +1,7 @@
 #include "handtrack/sift.hpp"
 
+#include "simd/avx2_clones.hpp"
+
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
@@ -14,17 +16,13 @@ namespace handtrack
 namespace
 {
 
-// The vector loops are also built for AVX2 where the compiler can (picked at load time);
-// -ffp-contract=off keeps both builds' results the same, operation for operation
-// (HANDTRACK_SIFT_PLAIN builds the plain ones alone, to compare).
-// Not under the sanitizers: the clones' IFUNC resolvers run before their runtimes start
-// (ThreadSanitizer's build crashed at load).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) &&                             \
-	!defined(HANDTRACK_SIFT_PLAIN) && !defined(__SANITIZE_THREAD__) &&                         \
-	!defined(__SANITIZE_ADDRESS__)
-#define HANDTRACK_SIFT_CLONES __attribute__((target_clones("avx2", "default")))
-#else
+// The vector loops are also built for AVX2 (src/simd/avx2_clones.hpp); -ffp-contract=off
+// keeps both builds' results the same, operation for operation (HANDTRACK_SIFT_PLAIN builds
+// the plain ones alone, to compare).
+#if defined(HANDTRACK_SIFT_PLAIN)
 #define HANDTRACK_SIFT_CLONES
+#else
+#define HANDTRACK_SIFT_CLONES HANDTRACK_AVX2_CLONES
 #endif
 
 constexpr int kBorder = 5;        // no extremum closer to an octave's edge (Lowe's code, OpenCV)

@@ -37,10 +37,11 @@ public:
 	bool empty() const { return stages_.empty(); }
 	cv::Size window() const { return window_; }
 
-	// Whether this build and CPU run the stumps eight windows at a time (AVX2); use_simd
-	// false keeps the scalar loop (the same rectangles; for the tests).
+	// Whether this build and CPU run the stumps eight windows at a time (AVX2 on x86-64,
+	// NEON on AArch64; not 32-bit ARM); use_simd false keeps the scalar loop (the same
+	// rectangles; for the tests).
 	static bool simd_available();
-	void use_simd(bool on) { avx2_ = on && simd_available(); }
+	void use_simd(bool on) { simd_ = on && simd_available(); }
 
 	// Sizes the scratch for grey images up to max_size (detect grows it when needed).
 	void reserve(cv::Size max_size);
@@ -55,7 +56,7 @@ public:
 
 	// A stump with its feature's rectangles as offsets into the integral image (rows of
 	// stride_), in stump order: one stream through memory per window. Public for the
-	// vector kernels (src/simd/haar_avx2.cpp).
+	// vector kernels (src/simd/haar_avx2.cpp, src/simd/haar_neon.cpp).
 	struct Node {
 		int o[3][4];
 		float weight[3];
@@ -123,7 +124,7 @@ private:
 	void group(int min_neighbors, cv::Size image, std::vector<cv::Rect> &out);
 
 	cv::Size window_;
-	bool avx2_ = simd_available();
+	bool simd_ = simd_available();
 	std::vector<Stage> stages_;
 	std::vector<Stump> stumps_;
 	std::vector<Feature> features_;
