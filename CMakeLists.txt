@@ -114,6 +114,13 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
 	set_source_files_properties(src/simd/haar_avx2.cpp PROPERTIES COMPILE_OPTIONS
 		"-mavx2;-ffp-contract=off")
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_HAAR_AVX2)
+	# The Gaussian mixture's row kernel (src/simd/mixture_kernel.hpp), likewise.
+	target_sources(handtrack PRIVATE src/simd/mixture_sse2.cpp src/simd/mixture_avx2.cpp)
+	set_source_files_properties(src/simd/mixture_sse2.cpp PROPERTIES COMPILE_OPTIONS
+		-ffp-contract=off)
+	set_source_files_properties(src/simd/mixture_avx2.cpp PROPERTIES COMPILE_OPTIONS
+		"-mavx2;-ffp-contract=off")
+	target_compile_definitions(handtrack PRIVATE HANDTRACK_MIXTURE_SSE2 HANDTRACK_MIXTURE_AVX2)
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64|arm)")
 	target_sources(handtrack PRIVATE src/simd/lbp_neon.cpp src/simd/runs_neon.cpp)
 	if(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
@@ -126,6 +133,15 @@ elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64|arm)")
 		set_source_files_properties(src/simd/colour_neon.cpp PROPERTIES COMPILE_OPTIONS -mfpu=neon)
 	endif()
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_COLOUR_NEON)
+	target_sources(handtrack PRIVATE src/simd/mixture_neon.cpp)
+	if(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+		set_source_files_properties(src/simd/mixture_neon.cpp PROPERTIES COMPILE_OPTIONS
+			"-mfpu=neon;-ffp-contract=off")
+	else()
+		set_source_files_properties(src/simd/mixture_neon.cpp PROPERTIES COMPILE_OPTIONS
+			-ffp-contract=off)
+	endif()
+	target_compile_definitions(handtrack PRIVATE HANDTRACK_MIXTURE_NEON)
 endif()
 
 add_executable(handtrack-tool tools/handtrack.cpp tools/detect_commands.cpp
@@ -305,7 +321,8 @@ if(benchmark_FOUND)
 	target_include_directories(handtrack_bench PRIVATE tests)
 	target_compile_definitions(handtrack_bench PRIVATE HANDTRACK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 	target_sources(handtrack_bench PRIVATE bench/colour_bench.cpp bench/morphology_bench.cpp
-		bench/template_match_bench.cpp bench/cascade_bench.cpp bench/sift_bench.cpp)
+		bench/template_match_bench.cpp bench/cascade_bench.cpp bench/sift_bench.cpp
+		bench/mixture_bench.cpp)
 endif()
 
 # Installation: the daemon and the tool, and what they load at run time beside them

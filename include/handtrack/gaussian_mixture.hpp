@@ -10,17 +10,33 @@
 // the first mode within var_threshold_gen variances (updating it by the learning rate);
 // it is background when a mode within var_threshold variances is reached before the
 // weights add up to background_ratio. Prune: weights below the complexity prior fall out.
+//
+// Cost: one pass over the frame and over the modes in use. The SIMD kernels
+// (src/simd/mixture_kernel.hpp) do 8 (AVX2) or 4 (SSE2, aarch64 NEON) neighbouring pixels
+// at a time, so the model is kept in groups of 8 pixels along a row, field by field
+// (src/simd/mixture.hpp); a row's last width % 8 pixels, and every pixel on Isa::Scalar
+// and on 32-bit ARM, go through the scalar code, which the kernels match bit for bit in
+// masks and model (the tests compare both on real clips). At 320x240 on this project's
+// x86-64 machine, AVX2 takes about a third of the scalar code's time (docs/results or
+// handtrack_bench --benchmark_filter=mixture).
 #pragma once
 
+#include "handtrack/lbp.hpp"
 #include "handtrack/row_pool.hpp"
 
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace handtrack
 {
+
+namespace simd
+{
+struct MixtureRow;
+}
 
 struct GaussianMixtureParams {
 	// OpenCV's defaults (createBackgroundSubtractorMOG2 and its setters).
@@ -39,34 +55,42 @@ struct GaussianMixtureParams {
 class GaussianMixtureBackground
 {
 public:
-	// The model is made for frames up to max_size; pool (may be null) runs the rows.
+	// The model is made for frames up to max_size; pool (may be null) runs the rows; isa
+	// picks the row kernel (Isa::Scalar: the scalar code alone), and must be available
+	// (isa_available(), else std::invalid_argument).
 	GaussianMixtureBackground(const GaussianMixtureParams &params, cv::Size max_size,
-				  RowPool *pool);
+				  RowPool *pool, Isa isa = best_isa());
 	// bgr: CV_8UC3. mask: CV_8U, 0 background, 255 foreground, shadow_value shadow.
 	// rate: the learning rate, or negative for OpenCV's automatic 1 / min(2 n, history).
 	// The first frame, and a frame of another size, start the model afresh (a larger one
 	// than max_size reallocates it).
 	void apply(const cv::Mat &bgr, cv::Mat &mask, double rate);
 	void reset() { frames_ = 0; }
+	Isa isa() const { return isa_; }
+	// The model of the current frame size, in the layout of src/simd/mixture.hpp, and the
+	// modes in use per pixel (ceil(width / 8) * 8 bytes a row): for tests that compare
+	// kernels bit for bit.
+	std::span<const float> model() const;
+	std::span<const std::uint8_t> modes_in_use() const;
 
 private:
-	struct Mode {
-		float weight;
-		float variance;
-	};
 	struct Frame; // one call's arguments, for the row bands
 	void start(cv::Size size);
 	void rows(const Frame &f, int band, int begin, int end);
-	static bool is_shadow(const float *data, int modes, const Mode *gmm, const float *mean,
-			      float tb, float ratio, float tau);
+	void pixel(const Frame &f, const float *data, float *px, std::uint8_t &used,
+		   uchar &out) const;
+	static bool is_shadow(const float *data, int modes, const float *px, float tb, float ratio,
+			      float tau);
+	int groups(int cols) const;
 
 	GaussianMixtureParams p_;
 	RowPool *pool_;
+	Isa isa_;
+	int (*kernel_)(const simd::MixtureRow &) = nullptr; // null: the scalar code
 	cv::Size max_size_, size_;
 	long frames_ = 0;
-	std::vector<Mode> modes_;        // size_.area() x mixtures
-	std::vector<float> means_;       // size_.area() x mixtures x 3
-	std::vector<std::uint8_t> used_; // modes in use per pixel
+	std::vector<float> model_;       // groups of 8 pixels x mixtures x 5 fields x 8
+	std::vector<std::uint8_t> used_; // modes in use per pixel, rows padded to the groups
 	std::vector<float> row_buffers_; // a float row per band
 };
 
