@@ -27,6 +27,7 @@
 #include <cfloat>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 #if !CV_SIMD
 #error "mixture_kernel.hpp needs OpenCV universal intrinsics (CV_SIMD) for this ISA"
@@ -238,10 +239,6 @@ inline void pixels(const MixtureRow &a, float *base, const float *bgr, std::uint
 			swap_down(base, i, and_not(moving, stop));
 		}
 	}
-	std::int32_t n[kLanes];
-	cv::v_store(n, modes);
-	for (int l = 0; l < kLanes; ++l)
-		used[l] = static_cast<std::uint8_t>(n[l]);
 	v_float32 shadow = zero;
 	if (a.shadows)
 		shadow = shadows(base, b, g, r, modes,
@@ -250,9 +247,12 @@ inline void pixels(const MixtureRow &a, float *base, const float *bgr, std::uint
 		cv::v_select(as_int(background), cv::vx_setzero_s32(),
 			     cv::v_select(as_int(shadow), cv::vx_setall_s32(a.shadow_value),
 					  cv::vx_setall_s32(255)));
-	cv::v_store(n, out);
-	for (int l = 0; l < kLanes; ++l)
-		mask[l] = static_cast<std::uint8_t>(n[l]);
+	// Both byte rows at once: the modes' lanes, then the mask's (each <= 255).
+	const cv::v_int16 both = cv::v_reinterpret_as_s16(cv::v_pack_u(modes, out));
+	std::uint8_t bytes[cv::v_uint8::nlanes];
+	cv::v_store(bytes, cv::v_pack_u(both, both));
+	std::memcpy(used, bytes, kLanes);
+	std::memcpy(mask, bytes + kLanes, kLanes);
 }
 
 // The row's whole groups; returns how many pixels that is (the caller does the rest).
