@@ -11,14 +11,16 @@
 // it is background when a mode within var_threshold variances is reached before the
 // weights add up to background_ratio. Prune: weights below the complexity prior fall out.
 //
-// Cost: one pass over the frame and over the modes in use. The SIMD kernels
+// Cost: one pass over the frame and over the modes in use; no heap. The SIMD kernels
 // (src/simd/mixture_kernel.hpp) do 8 (AVX2) or 4 (SSE2, aarch64 NEON) neighbouring pixels
-// at a time, so the model is kept in groups of 8 pixels along a row, field by field
-// (src/simd/mixture.hpp); a row's last width % 8 pixels, and every pixel on Isa::Scalar
-// and on 32-bit ARM, go through the scalar code, which the kernels match bit for bit in
-// masks and model (the tests compare both on real clips). At 320x240 on this project's
-// x86-64 machine, AVX2 takes about a third of the scalar code's time (docs/results or
-// handtrack_bench --benchmark_filter=mixture).
+// at a time (a vector goes through as many modes as its busiest pixel uses); so that one
+// load fetches a field of a mode for all of them, the model is kept in groups of 8 pixels
+// along a row, field by field (src/simd/mixture.hpp).
+// A row's last width % 8 pixels, and every pixel on Isa::Scalar and on 32-bit ARM, go
+// through the scalar code, which the kernels match bit for bit in masks and model (the
+// tests compare both on real clips, NaN included: a fitted mode of weight 0 at rate 0
+// divides 0 by 0, as in OpenCV). At 320x240 on real frames AVX2 runs 2.5x as fast as the
+// scalar code, SSE2 1.4x (handtrack_bench mixture/, docs/results/performance.md).
 #pragma once
 
 #include "handtrack/lbp.hpp"
