@@ -108,6 +108,7 @@ inline v_float32 shadows(float *base, const v_float32 &b, const v_float32 &g, co
 			break;
 		const v_float32 mb = load(base, m, kMeanB), mg = load(base, m, kMeanG),
 				mr = load(base, m, kMeanR);
+		// From 0, as the scalar sums go (0 + -0 is +0).
 		v_float32 num = zero, den = zero;
 		num = num + b * mb;
 		den = den + mb * mb;
