@@ -133,13 +133,16 @@ elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64|arm)")
 		set_source_files_properties(src/simd/colour_neon.cpp PROPERTIES COMPILE_OPTIONS -mfpu=neon)
 	endif()
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_COLOUR_NEON)
+	# The mixture kernel (src/simd/mixture_kernel.hpp) is built with the scalar code's
+	# contraction: on AArch64, whose baseline has FMA, GCC fuses a multiply into the add or
+	# subtraction that alone uses it, in gaussian_mixture.cpp as in Debian's OpenCV (whose masks
+	# the scalar code gives), and in the kernel's lanes the same ones, their expressions being
+	# the scalar ones (GaussianMixture.* compares both under qemu-aarch64). 32-bit ARM's kernel
+	# does no pixel.
 	target_sources(handtrack PRIVATE src/simd/mixture_neon.cpp)
 	if(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
 		set_source_files_properties(src/simd/mixture_neon.cpp PROPERTIES COMPILE_OPTIONS
-			"-mfpu=neon;-ffp-contract=off")
-	else()
-		set_source_files_properties(src/simd/mixture_neon.cpp PROPERTIES COMPILE_OPTIONS
-			-ffp-contract=off)
+			-mfpu=neon)
 	endif()
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_MIXTURE_NEON)
 	# HaarCascade's stages over eight windows (src/simd/haar_neon.cpp): AArch64 only, for

@@ -1,5 +1,5 @@
 // The AVX2 build of the Gaussian mixture kernel (avx2_intrinsics.hpp says what the macros
-// do; CMakeLists.txt adds -ffp-contract=off, as for every file here).
+// do; CMakeLists.txt adds -ffp-contract=off: -mavx2 alone has no FMA, but no fusing is meant).
 #include "avx2_intrinsics.hpp"
 
 #define HANDTRACK_MIXTURE_NS avx2

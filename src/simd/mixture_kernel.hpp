@@ -4,10 +4,14 @@
 // are: each src/simd/mixture_<isa>.cpp sets up its ISA, defines HANDTRACK_MIXTURE_NS and
 // includes this file.
 //
-// Every lane does the scalar code's float operations in its order (the files are built
-// with -ffp-contract=off, so no multiply-add is fused), which is what keeps it OpenCV's bit
-// for bit; where the scalar code branches per pixel, the lanes compute both sides and blend
-// with a mask, and only loops that no lane needs are cut short. Two consequences:
+// Every lane does the scalar code's float operations in its order, which is what keeps it
+// OpenCV's bit for bit. Each ISA's file is built as gaussian_mixture.cpp is: on x86-64 no
+// multiply-add is fused anywhere (its baseline has none; the AVX2 file is built with
+// -ffp-contract=off); on AArch64 GCC fuses a multiply into the add that alone uses it, in
+// the scalar code and in Debian's OpenCV alike, and in these lanes the same ones, their
+// expressions being the scalar ones (CMakeLists.txt; the tests compare them under
+// qemu-aarch64). Where the scalar code branches per pixel, the lanes compute both sides and
+// blend with a mask, and only loops that no lane needs are cut short. Two consequences:
 // - std::max(v, lo) and std::min(v, hi) are blends on a comparison, not v_max and v_min,
 //   whose NaN rule differs from std::max's (a NaN mean or variance is possible: a fitted
 //   mode of weight 0 at a learning rate 0 divides 0 by 0, in OpenCV too);
