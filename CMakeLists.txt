@@ -88,11 +88,14 @@ set_source_files_properties(src/haar_cascade.cpp PROPERTIES COMPILE_OPTIONS
 # its keypoints do not depend on the instruction set.
 set_source_files_properties(src/sift.cpp PROPERTIES COMPILE_OPTIONS
 	"-ffp-contract=off;-fno-math-errno;-fno-trapping-math")
-# AreaResize repeats OpenCV's float sums for INTER_AREA, so it must fuse multiply-adds where
-# Debian's OpenCV does: on arm64, whose baseline has them (both sides fuse), not on armhf, whose
-# baseline (VFPv3-D16) has none while our flags allow VFPv4's. (x86-64's baseline has none.)
+# AreaResize and the Gaussian mixture repeat OpenCV's float sums (INTER_AREA, MOG2), so they
+# must fuse multiply-adds where Debian's OpenCV does: on arm64, whose baseline has them (both
+# sides fuse), not on armhf, whose baseline (VFPv3-D16) has none while our flags allow VFPv4's
+# (the mixture's masks left OpenCV's from the fifth frame of a clip there). (x86-64's baseline
+# has none.)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^arm" AND NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(arm64|ARM64)$")
-	set_source_files_properties(src/downscale.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+	set_source_files_properties(src/downscale.cpp src/gaussian_mixture.cpp PROPERTIES
+		COMPILE_OPTIONS -ffp-contract=off)
 endif()
 
 # LBP kernels: one generic source (src/simd/lbp_kernel.hpp) compiled once per

@@ -272,7 +272,8 @@ TEST(HandLearner, ReadsTheCapturedFrameAtItsOwnResolution)
 // extract() on two threads, each region on whichever band takes it with that band's own
 // Sift, against the same calls one region after another on one thread: the same features,
 // so the same databases, bit for bit, and the same votes; on real frames (the largest skin
-// components of each eval clip's frames 0 and 60, read from the captured frame).
+// components of each eval clip's frames 0 and 60, 0 and 12 under emulation, read from the
+// captured frame).
 TEST(HandLearnerOnTwoThreads, ExtractGivesTheFeaturesOneThreadGives)
 {
 	LearningConfig c = config();
@@ -282,8 +283,10 @@ TEST(HandLearnerOnTwoThreads, ExtractGivesTheFeaturesOneThreadGives)
 	handtrack::RowPool pool(2);
 	HandLearner serial(c, handtrack::Kernels::Fast), pooled(c, handtrack::Kernels::Fast, &pool);
 	int frames = 0, compared = 0;
-	handtrack::test::for_eval_frames({0, 60}, [&](const std::string &clip, int i,
-						      const cv::Mat &bgr) {
+	// Under emulation a nearer second frame: fewer to decode, the same assertions.
+	const int second = handtrack::test::emulated() ? 12 : 60;
+	handtrack::test::for_eval_frames({0, second}, [&](const std::string &clip, int i,
+							  const cv::Mat &bgr) {
 		SCOPED_TRACE(clip + " frame " + std::to_string(i));
 		cv::Mat small, grey, stats, centroids, labels;
 		cv::resize(bgr, small, cv::Size(bgr.cols / 2, bgr.rows / 2), 0, 0, cv::INTER_AREA);
