@@ -413,10 +413,12 @@ struct Tracker::Impl {
 		double scale = 1.0;
 		if (config.processing_width > 0 && input.cols != config.processing_width) {
 			scale = double(config.processing_width) / input.cols;
-			// The same pixels; cv::resize allocates its tables on every call.
+			// The same pixels; cv::resize allocates its tables on every call. On one
+			// thread: the pass is bound by memory, and waking the pool's helper cost
+			// more than it saved (0.100 against 0.115 ms at 640x480, handtrack bench).
 			const int k = whole_factor(input.size(), config.processing_width);
 			if (config.kernels != Kernels::Fast ||
-			    !area_downscale(input, k, dbg.frame, &rows))
+			    !area_downscale(input, k, dbg.frame, nullptr))
 				cv::resize(input, dbg.frame, cv::Size(), scale, scale,
 					   cv::INTER_AREA);
 		} else {
