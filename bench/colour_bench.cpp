@@ -10,6 +10,7 @@
 //   back_project/ time the two apart).
 // The speed-up is opencv_loops' time over fused/<isa>'s. Run pinned:
 // taskset -c 0,1 handtrack_bench --benchmark_filter=colour/
+#include "bench_data.hpp"
 #include "handtrack/colour_bins.hpp"
 #include "handtrack/config.hpp"
 
@@ -35,15 +36,7 @@ constexpr int kFrames = 8;
 
 std::filesystem::path clip_path()
 {
-	const std::filesystem::path clip = "eval/clips/ppl_sgb_example.mp4";
-	if (const char *env = std::getenv("HANDTRACK_DATA"))
-		return std::filesystem::path(env) / clip;
-	// From the source tree's side, whatever the working directory.
-	const std::filesystem::path beside =
-		std::filesystem::path(__FILE__).parent_path() / "../../shared/data" / clip;
-	if (std::filesystem::exists(beside))
-		return beside;
-	return std::filesystem::path("../shared/data") / clip;
+	return handtrack::bench::example_clip();
 }
 
 // Empty when the clip is absent.

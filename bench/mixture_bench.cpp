@@ -8,6 +8,7 @@
 //   no pool; <isa>/2threads: on a RowPool of 2, as in the tracker.
 // Ratios in one run are what count (the machine is shared). Run pinned:
 // taskset -c 0,1 handtrack_bench --benchmark_filter=mixture/
+#include "bench_data.hpp"
 #include "handtrack/gaussian_mixture.hpp"
 
 #include <benchmark/benchmark.h>
@@ -32,14 +33,7 @@ constexpr int kFrames = 64;
 
 std::filesystem::path clip_path()
 {
-	const std::filesystem::path clip = "eval/clips/ppl_sgb_example.mp4";
-	if (const char *env = std::getenv("HANDTRACK_DATA"))
-		return std::filesystem::path(env) / clip;
-	const std::filesystem::path beside =
-		std::filesystem::path(__FILE__).parent_path() / "../../shared/data" / clip;
-	if (std::filesystem::exists(beside))
-		return beside;
-	return std::filesystem::path("../shared/data") / clip;
+	return handtrack::bench::example_clip();
 }
 
 // Empty when the clip is absent.
