@@ -66,14 +66,28 @@ def count_lines(path):
         return 0
 
 
+def line_matches(line, pattern, klass):
+    """PATTERN in LINE, and with --class the line's message is of that class. The class matters:
+    a HANDS report says "state":"lost" of a hand, which is not the source being lost."""
+    if pattern not in line:
+        return False
+    if klass is None:
+        return True
+    try:
+        return json.loads(line).get("class") == klass
+    except (json.JSONDecodeError, AttributeError):
+        return False
+
+
 def wait(args):
-    """Exits 0 once COUNT lines after the first AFTER lines of FILE contain PATTERN."""
+    """Exits 0 once COUNT lines after the first AFTER lines of FILE contain PATTERN (and are
+    messages of class CLASS, when given)."""
     deadline = time.monotonic() + args.timeout
     while True:
         try:
             with open(args.file, encoding="utf-8") as f:
                 found = sum(1 for i, line in enumerate(f)
-                            if i >= args.after and args.pattern in line)
+                            if i >= args.after and line_matches(line, args.pattern, args.klass))
         except FileNotFoundError:
             found = 0
         if found >= args.count:
@@ -172,6 +186,7 @@ def main():
     w.add_argument("pattern")
     w.add_argument("--after", type=int, default=0)
     w.add_argument("--count", type=int, default=1)
+    w.add_argument("--class", dest="klass", default=None)
     w.add_argument("--timeout", type=float, default=60)
     c = sub.add_parser("count")
     c.add_argument("file")
