@@ -1,6 +1,6 @@
 // A stage of HaarCascade (src/haar_cascade.cpp) over eight windows at a time with AVX2: the
-// corners gathered (or, for windows next to each other along a row, loaded), the rectangle
-// sums in int32, then per lane the same single IEEE operations in the same order as the
+// corners loaded lane by lane (or, for windows next to each other along a row, as a row), the
+// rectangle sums in int32, then per lane the same single IEEE operations in the same order as the
 // scalar code (int to float, weight times sum, sums, times 1/sigma, the compare, float to
 // double, the double add), so each lane's stage sum is the scalar one bit for bit. Built
 // with -mavx2 and -ffp-contract=off (no FMA either way).
@@ -92,13 +92,15 @@ std::size_t haar_stage_avx2(const std::int32_t *sum, const int *offset, int step
 			bits = stage_group([&](int c) { return row_corners(p + c, step); }, nv,
 					   node, count, threshold);
 		} else {
-			const __m256i base =
-				_mm256_loadu_si256(reinterpret_cast<const __m256i *>(at));
+			// Each corner with eight scalar loads into a vector: on the CPU we measure
+			// on, that is 1.3x faster through the cascade than vpgatherdd
+			// (docs/results/performance.md).
 			bits = stage_group(
 				[&](int c) {
-					return _mm256_i32gather_epi32(
-						sum, _mm256_add_epi32(base, _mm256_set1_epi32(c)),
-						4);
+					const std::int32_t *q = sum + c;
+					return _mm256_setr_epi32(q[at[0]], q[at[1]], q[at[2]],
+								 q[at[3]], q[at[4]], q[at[5]],
+								 q[at[6]], q[at[7]]);
 				},
 				nv, node, count, threshold);
 		}
