@@ -27,10 +27,12 @@ namespace simd
 #endif
 #if defined(HANDTRACK_HAAR_VECTOR)
 // HaarCascade::stage_over and stage_row for the windows [0, returned) of n, a multiple of 8.
+// shared (shared_count of them): the stage's distinct corners' offsets, which its nodes' c
+// index, for the scattered windows; null: the nodes' o.
 std::size_t HANDTRACK_HAAR_VECTOR(haar_stage)(const std::int32_t *sum, const int *offset, int step,
 					      const float *norm, std::uint8_t *pass, std::size_t n,
 					      const HaarCascade::Node *node, int count,
-					      float threshold);
+					      float threshold, const int *shared, int shared_count);
 std::size_t HANDTRACK_HAAR_VECTOR(haar_stage_row)(const std::int32_t *row, int step,
 						  const float *norm, std::uint8_t *pass,
 						  std::size_t n, const HaarCascade::Node *node,
@@ -201,6 +203,8 @@ bool HaarCascade::load(const std::string &path, std::string *error)
 	stumps_.clear();
 	features_.clear();
 	nodes_.clear();
+	stage_corners_.clear();
+	corner_offsets_.clear();
 	stride_ = 0;
 	cv::FileStorage fs;
 	try {
@@ -267,14 +271,52 @@ bool HaarCascade::load(const std::string &path, std::string *error)
 			return fail(error, "'" + path + "': a feature index out of range");
 		}
 	norm_area_ = double((window_.width - 2) * (window_.height - 2));
+	list_stage_corners();
 	return true;
+}
+
+void HaarCascade::list_stage_corners()
+{
+	nodes_.resize(stumps_.size());
+	for (Stage &stage : stages_) {
+		stage.corner_first = int(stage_corners_.size());
+		int named = 0;
+		for (int i = stage.first; i < stage.first + stage.count; ++i) {
+			const Feature &f = features_[std::size_t(stumps_[std::size_t(i)].feature)];
+			Node &n = nodes_[std::size_t(i)];
+			for (int k = 0; k < (f.weight[2] != 0.0f ? 3 : 2); ++k) {
+				const cv::Rect &r = f.rect[k];
+				const cv::Point at[4] = {r.tl(),
+							 {r.x + r.width, r.y},
+							 {r.x, r.y + r.height},
+							 r.br()};
+				for (int q = 0; q < 4; ++q) {
+					const auto begin =
+						stage_corners_.begin() + stage.corner_first;
+					const auto it =
+						std::find(begin, stage_corners_.end(), at[q]);
+					n.c[k][q] = std::uint16_t(it - begin);
+					if (it == stage_corners_.end())
+						stage_corners_.push_back(at[q]);
+				}
+				named += 4;
+			}
+			if (f.weight[2] == 0.0f)
+				std::fill(&n.c[2][0], &n.c[2][0] + 4, std::uint16_t(0));
+		}
+		stage.corner_count = int(stage_corners_.size()) - stage.corner_first;
+		stage.shared = stage.corner_count <= max_shared_corners &&
+			       5 * stage.corner_count < 4 * named;
+	}
+	corner_offsets_.resize(stage_corners_.size());
 }
 
 void HaarCascade::set_stride(int stride)
 {
 	stride_ = stride;
 	corners(cv::Rect(1, 1, window_.width - 2, window_.height - 2), stride, norm_);
-	nodes_.resize(stumps_.size());
+	for (std::size_t i = 0; i < stage_corners_.size(); ++i)
+		corner_offsets_[i] = stage_corners_[i].y * stride + stage_corners_[i].x;
 	for (std::size_t i = 0; i < stumps_.size(); ++i) {
 		const Feature &f = features_[std::size_t(stumps_[i].feature)];
 		Node &n = nodes_[i];
@@ -411,8 +453,10 @@ void HaarCascade::stage_over(const std::int32_t *sum, const int *offset, int ste
 	std::size_t j = 0;
 #if defined(HANDTRACK_HAAR_VECTOR)
 	if (simd_)
-		j = simd::HANDTRACK_HAAR_VECTOR(haar_stage)(sum, offset, step, norm, pass, n, node,
-							    stage.count, stage.threshold);
+		j = simd::HANDTRACK_HAAR_VECTOR(haar_stage)(
+			sum, offset, step, norm, pass, n, node, stage.count, stage.threshold,
+			stage.shared ? corner_offsets_.data() + stage.corner_first : nullptr,
+			stage.corner_count);
 #else
 	(void)step;
 #endif

@@ -62,7 +62,14 @@ public:
 		float weight[3];
 		float threshold, left, right;
 		bool three; // a third rectangle (weight not 0)
+		// The same corners as indices into the stage's list of distinct corners: the
+		// vector kernels may take each of a window's corners once per stage, not once per
+		// rectangle that has it.
+		std::uint16_t c[3][4];
 	};
+	// The most distinct corners a stage may have for the vector kernels to take them once
+	// (a 24x24 window has 625 corner positions); a stage with more reads them by rectangle.
+	static constexpr int max_shared_corners = 640;
 
 private:
 	struct Stump {
@@ -72,6 +79,11 @@ private:
 	struct Stage {
 		int first, count;
 		float threshold;
+		// Its distinct corners in stage_corners_ (positions) and corner_offsets_; shared:
+		// whether the vector kernels take them once per window (when they are few enough
+		// against the corners its rectangles name for the saving to outweigh the stores).
+		int corner_first = 0, corner_count = 0;
+		bool shared = false;
 	};
 	struct Feature {
 		cv::Rect rect[3];
@@ -79,6 +91,8 @@ private:
 	};
 
 	void set_stride(int stride);
+	void list_stage_corners(); // at load: the stages' distinct corners and the nodes' c
+
 	// What one thread needs to scan a scale: its image, integral images and windows. A
 	// RowPool run gives each of its bands one, and a band takes scale after scale.
 	struct Worker {
@@ -129,6 +143,8 @@ private:
 	std::vector<Stump> stumps_;
 	std::vector<Feature> features_;
 	std::vector<Node> nodes_;
+	std::vector<cv::Point> stage_corners_;
+	std::vector<int> corner_offsets_;
 	int norm_[4] = {}; // the variance rectangle's offsets
 	double norm_area_ = 0.0;
 

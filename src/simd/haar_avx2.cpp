@@ -34,27 +34,20 @@ inline __m256i row_corners(const std::int32_t *p, int step)
 		_mm256_permute4x64_pd(_mm256_castps_pd(packed), _MM_SHUFFLE(3, 1, 2, 0)));
 }
 
-// corners(c): the integral image at corner offset c of the group's eight windows.
+// rect(node, k): the sums of the node's rectangle k over the group's eight windows, as float.
 // Returns the lanes that pass, one bit each.
-template <class Corners>
-int stage_group(Corners corners, __m256 norm, const HaarCascade::Node *node, int count,
-		float threshold)
+template <class Rect>
+int run_stage(Rect rect, __m256 norm, const HaarCascade::Node *node, int count, float threshold)
 {
 	const __m256d th = _mm256_set1_pd(double(threshold));
 	__m256d lo = _mm256_setzero_pd(), hi = _mm256_setzero_pd();
-	auto rect = [&](const int *c) {
-		const __m256i a = corners(c[0]), b = corners(c[1]), d = corners(c[2]),
-			      e = corners(c[3]);
-		return _mm256_cvtepi32_ps(
-			_mm256_add_epi32(_mm256_sub_epi32(_mm256_sub_epi32(a, b), d), e));
-	};
 	for (const HaarCascade::Node *end = node + count; node != end; ++node) {
 		__m256 v = _mm256_add_ps(
-			_mm256_mul_ps(_mm256_set1_ps(node->weight[0]), rect(node->o[0])),
-			_mm256_mul_ps(_mm256_set1_ps(node->weight[1]), rect(node->o[1])));
+			_mm256_mul_ps(_mm256_set1_ps(node->weight[0]), rect(*node, 0)),
+			_mm256_mul_ps(_mm256_set1_ps(node->weight[1]), rect(*node, 1)));
 		if (node->three)
-			v = _mm256_add_ps(v, _mm256_mul_ps(_mm256_set1_ps(node->weight[2]),
-							   rect(node->o[2])));
+			v = _mm256_add_ps(
+				v, _mm256_mul_ps(_mm256_set1_ps(node->weight[2]), rect(*node, 2)));
 		v = _mm256_mul_ps(v, norm);
 		const __m256 pick = _mm256_blendv_ps(
 			_mm256_set1_ps(node->right), _mm256_set1_ps(node->left),
@@ -67,6 +60,44 @@ int stage_group(Corners corners, __m256 norm, const HaarCascade::Node *node, int
 		_mm256_movemask_pd(_mm256_cmp_pd(hi, th, _CMP_NLT_UQ)) << 4);
 }
 
+inline __m256 rect_sum(__m256i a, __m256i b, __m256i d, __m256i e)
+{
+	return _mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_sub_epi32(_mm256_sub_epi32(a, b), d), e));
+}
+
+// corners(c): the integral image at corner offset c of the group's eight windows, taken for
+// each corner of each rectangle.
+template <class Corners>
+int stage_group(Corners corners, __m256 norm, const HaarCascade::Node *node, int count,
+		float threshold)
+{
+	return run_stage(
+		[&](const HaarCascade::Node &n, int k) {
+			const int *c = n.o[k];
+			return rect_sum(corners(c[0]), corners(c[1]), corners(c[2]), corners(c[3]));
+		},
+		norm, node, count, threshold);
+}
+
+// The same with each of the stage's distinct corners (shared, listed of them; the nodes' c
+// index them) taken once, all before the nodes run: 1.1x faster through the cascade where
+// they are fewer than 4 in 5 of the corners its rectangles name. The same values, so the
+// same sums.
+template <class Corners>
+int stage_group_shared(Corners corners, __m256 norm, const HaarCascade::Node *node, int count,
+		       float threshold, const int *shared, int listed)
+{
+	alignas(32) __m256i taken[HaarCascade::max_shared_corners];
+	for (int i = 0; i < listed; ++i)
+		taken[i] = corners(shared[i]);
+	return run_stage(
+		[&](const HaarCascade::Node &n, int k) {
+			const std::uint16_t *c = n.c[k];
+			return rect_sum(taken[c[0]], taken[c[1]], taken[c[2]], taken[c[3]]);
+		},
+		norm, node, count, threshold);
+}
+
 inline void store_pass(std::uint8_t *pass, int bits)
 {
 	for (int k = 0; k < 8; ++k)
@@ -77,7 +108,7 @@ inline void store_pass(std::uint8_t *pass, int bits)
 
 std::size_t haar_stage_avx2(const std::int32_t *sum, const int *offset, int step, const float *norm,
 			    std::uint8_t *pass, std::size_t n, const HaarCascade::Node *node,
-			    int count, float threshold)
+			    int count, float threshold, const int *shared, int shared_count)
 {
 	std::size_t j = 0;
 	for (; j + 8 <= n; j += 8) {
@@ -95,14 +126,14 @@ std::size_t haar_stage_avx2(const std::int32_t *sum, const int *offset, int step
 			// Each corner with eight scalar loads into a vector: on the CPU we measure
 			// on, that is 1.3x faster through the cascade than vpgatherdd
 			// (docs/results/performance.md).
-			bits = stage_group(
-				[&](int c) {
-					const std::int32_t *q = sum + c;
-					return _mm256_setr_epi32(q[at[0]], q[at[1]], q[at[2]],
-								 q[at[3]], q[at[4]], q[at[5]],
-								 q[at[6]], q[at[7]]);
-				},
-				nv, node, count, threshold);
+			auto scattered = [&](int c) {
+				const std::int32_t *q = sum + c;
+				return _mm256_setr_epi32(q[at[0]], q[at[1]], q[at[2]], q[at[3]],
+							 q[at[4]], q[at[5]], q[at[6]], q[at[7]]);
+			};
+			bits = shared ? stage_group_shared(scattered, nv, node, count, threshold,
+							   shared, shared_count)
+				      : stage_group(scattered, nv, node, count, threshold);
 		}
 		store_pass(pass + j, bits);
 	}

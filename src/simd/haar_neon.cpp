@@ -8,8 +8,10 @@
 // have no vector form on 32-bit NEON.
 //
 // NEON has no gather. Windows next to each other along a row are loaded as a row's are (at
-// step 2, vld2q keeps the even corners); for scattered ones each lane's rectangle sum is
-// taken with scalar loads, and only the float and double work runs four lanes at a time.
+// step 2, vld2q keeps the even corners). For scattered ones, a stage's distinct corners
+// (HaarCascade's shared form, where they are few enough) are read once per window with
+// scalar loads into a list the rectangles read as vectors; otherwise each lane's rectangle
+// sum is taken with scalar loads, and only the float and double work runs in vectors.
 #include "handtrack/haar_cascade.hpp"
 
 #include <arm_neon.h>
@@ -43,7 +45,7 @@ inline Eight rect_of(const Eight &a, const Eight &b, const Eight &d, const Eight
 		vaddq_s32(vsubq_s32(vsubq_s32(a.hi, b.hi), d.hi), e.hi)};
 }
 
-// rect(c): the rectangle sums (corner offsets c[0..3]) of the group's eight windows.
+// rect(node, k): the sums of the node's rectangle k over the group's eight windows.
 // Returns the lanes that pass, one bit each.
 template <class Rect>
 int stage_group(Rect rect, float32x4_t norm_lo, float32x4_t norm_hi, const HaarCascade::Node *node,
@@ -51,7 +53,7 @@ int stage_group(Rect rect, float32x4_t norm_lo, float32x4_t norm_hi, const HaarC
 {
 	float64x2_t t0 = vdupq_n_f64(0.0), t1 = t0, t2 = t0, t3 = t0;
 	for (const HaarCascade::Node *end = node + count; node != end; ++node) {
-		const Eight r0 = rect(node->o[0]), r1 = rect(node->o[1]);
+		const Eight r0 = rect(*node, 0), r1 = rect(*node, 1);
 		const float32x4_t w0 = vdupq_n_f32(node->weight[0]),
 				  w1 = vdupq_n_f32(node->weight[1]);
 		float32x4_t lo = vaddq_f32(vmulq_f32(w0, vcvtq_f32_s32(r0.lo)),
@@ -59,7 +61,7 @@ int stage_group(Rect rect, float32x4_t norm_lo, float32x4_t norm_hi, const HaarC
 		float32x4_t hi = vaddq_f32(vmulq_f32(w0, vcvtq_f32_s32(r0.hi)),
 					   vmulq_f32(w1, vcvtq_f32_s32(r1.hi)));
 		if (node->three) {
-			const Eight r2 = rect(node->o[2]);
+			const Eight r2 = rect(*node, 2);
 			const float32x4_t w2 = vdupq_n_f32(node->weight[2]);
 			lo = vaddq_f32(lo, vmulq_f32(w2, vcvtq_f32_s32(r2.lo)));
 			hi = vaddq_f32(hi, vmulq_f32(w2, vcvtq_f32_s32(r2.hi)));
@@ -101,7 +103,8 @@ inline int stage_row_group(const std::int32_t *p, int step, const float *norm,
 			   const HaarCascade::Node *node, int count, float threshold)
 {
 	return stage_group(
-		[&](const int *c) {
+		[&](const HaarCascade::Node &n, int k) {
+			const int *c = n.o[k];
 			return rect_of(row_corners(p + c[0], step), row_corners(p + c[1], step),
 				       row_corners(p + c[2], step), row_corners(p + c[3], step));
 		},
@@ -112,7 +115,7 @@ inline int stage_row_group(const std::int32_t *p, int step, const float *norm,
 
 std::size_t haar_stage_neon(const std::int32_t *sum, const int *offset, int step, const float *norm,
 			    std::uint8_t *pass, std::size_t n, const HaarCascade::Node *node,
-			    int count, float threshold)
+			    int count, float threshold, const int *shared, int shared_count)
 {
 	std::size_t j = 0;
 	for (; j + 8 <= n; j += 8) {
@@ -126,17 +129,41 @@ std::size_t haar_stage_neon(const std::int32_t *sum, const int *offset, int step
 			const std::int32_t *w[8];
 			for (int k = 0; k < 8; ++k)
 				w[k] = sum + at[k];
-			bits = stage_group(
-				[&](const int *c) {
-					std::int32_t r[8];
-					for (int k = 0; k < 8; ++k) {
-						const std::int32_t *q = w[k];
-						r[k] = q[c[0]] - q[c[1]] - q[c[2]] + q[c[3]];
-					}
-					return Eight{vld1q_s32(r), vld1q_s32(r + 4)};
-				},
-				vld1q_f32(norm + j), vld1q_f32(norm + j + 4), node, count,
-				threshold);
+			const float32x4_t norm_lo = vld1q_f32(norm + j),
+					  norm_hi = vld1q_f32(norm + j + 4);
+			if (shared) {
+				// Each of the stage's distinct corners once per window, into a
+				// list the rectangles then read as vectors.
+				alignas(16) std::int32_t taken[HaarCascade::max_shared_corners][8];
+				for (int i = 0; i < shared_count; ++i) {
+					const int c = shared[i];
+					for (int k = 0; k < 8; ++k)
+						taken[i][k] = w[k][c];
+				}
+				auto corner = [&](int i) {
+					return Eight{vld1q_s32(taken[i]), vld1q_s32(taken[i] + 4)};
+				};
+				bits = stage_group(
+					[&](const HaarCascade::Node &n, int k) {
+						const std::uint16_t *c = n.c[k];
+						return rect_of(corner(c[0]), corner(c[1]),
+							       corner(c[2]), corner(c[3]));
+					},
+					norm_lo, norm_hi, node, count, threshold);
+			} else {
+				bits = stage_group(
+					[&](const HaarCascade::Node &n, int k) {
+						const int *c = n.o[k];
+						std::int32_t r[8];
+						for (int q = 0; q < 8; ++q) {
+							const std::int32_t *p = w[q];
+							r[q] = p[c[0]] - p[c[1]] - p[c[2]] +
+							       p[c[3]];
+						}
+						return Eight{vld1q_s32(r), vld1q_s32(r + 4)};
+					},
+					norm_lo, norm_hi, node, count, threshold);
+			}
 		}
 		store_pass(pass + j, bits);
 	}
