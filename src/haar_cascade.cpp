@@ -42,6 +42,10 @@ void HANDTRACK_HAAR_VECTOR(haar_integral_row)(const std::uint8_t *p, int w,
 					      const std::int32_t *sum_above,
 					      const std::uint32_t *sq_above, std::int32_t *sum_row,
 					      std::uint32_t *sq_row);
+// resize_row's inside pixels from x to end (the source row sw wide): returns where it
+// stopped, the same 8.8 values; the scalar loop finishes the row.
+int HANDTRACK_HAAR_VECTOR(haar_resize_row)(const std::uint8_t *s, int sw, int x, int end,
+					   const int *xo, const int *xc, std::uint16_t *r);
 // HaarCascade::gate_row for the windows [0, returned) of n, a multiple of 8.
 std::size_t HANDTRACK_HAAR_VECTOR(haar_gate_row)(const std::int32_t *sum_row,
 						 const std::uint32_t *sq_row, int step,
@@ -82,13 +86,20 @@ template <class T> inline T rect_sum(const T *p, const int o[4])
 
 // One horizontal pass of the exact bilinear resize: 8.8 fixed point, as OpenCV's
 // ufixedpoint16 rows; left of min_x the first pixel, from max_x the last offset's.
-void resize_row(const std::uint8_t *s, int dw, int min_x, int max_x, const int *xo, const int *xc,
-		std::uint16_t *r)
+void resize_row(const std::uint8_t *s, int sw, int dw, int min_x, int max_x, const int *xo,
+		const int *xc, std::uint16_t *r, bool vector)
 {
 	int x = 0;
 	const std::uint16_t first = std::uint16_t(s[0] << 8);
 	for (; x < min_x; ++x)
 		r[x] = first;
+#if defined(HANDTRACK_HAAR_VECTOR)
+	if (vector)
+		x = simd::HANDTRACK_HAAR_VECTOR(haar_resize_row)(s, sw, x, max_x, xo, xc, r);
+#else
+	(void)sw;
+	(void)vector;
+#endif
 	for (; x < max_x; ++x) {
 		const int c1 = xc[x];
 		const std::uint8_t *p = s + xo[x];
@@ -137,7 +148,7 @@ void half_area(const cv::Mat &src, cv::Size size, std::uint8_t *dst)
 } // namespace
 
 void linear_exact_resize(const cv::Mat &src, cv::Size size, std::uint8_t *dst, std::uint16_t *rows,
-			 int *x_offset, int *x_coeff)
+			 int *x_offset, int *x_coeff, bool vector)
 {
 	const int sw = src.cols, sh = src.rows, dw = size.width, dh = size.height;
 	if (size == src.size()) {
@@ -176,7 +187,8 @@ void linear_exact_resize(const cv::Mat &src, cv::Size size, std::uint8_t *dst, s
 		// Replace the one that is not the other needed row (the lower index is older).
 		const int k = tag[0] < tag[1] ? 0 : 1;
 		tag[k] = sy;
-		resize_row(src.ptr<std::uint8_t>(sy), dw, min_x, max_x, x_offset, x_coeff, row[k]);
+		resize_row(src.ptr<std::uint8_t>(sy), sw, dw, min_x, max_x, x_offset, x_coeff,
+			   row[k], vector);
 		return row[k];
 	};
 	for (int y = 0; y < dh; ++y) {
@@ -652,7 +664,7 @@ void HaarCascade::detect(const cv::Mat &grey, std::vector<cv::Rect> &out, double
 void HaarCascade::scan_scale(Worker &w, const cv::Mat &grey, Scale &scale) const
 {
 	linear_exact_resize(grey, scale.size, w.scaled.data(), w.rows.data(), w.x_offset.data(),
-			    w.x_coeff.data());
+			    w.x_coeff.data(), simd_);
 	const int iw = scale.size.width, ih = scale.size.height, stride = stride_;
 	// Integral images of the scaled image, rows of stride_; the squares in 32 bits
 	// wrap as OpenCV's CV_32S square sums do, and a window's difference comes out exact.

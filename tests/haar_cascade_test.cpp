@@ -62,8 +62,8 @@ TEST(HaarCascade, LoadsTheFaceCascade)
 
 // cv::resize with INTER_LINEAR_EXACT, which detectMultiScale uses for each scale, bit for
 // bit: random images and sizes both ways, views, and the exact half that OpenCV hands to
-// INTER_AREA.
-TEST(HaarCascade, LinearExactResizeEqualsOpenCvs)
+// INTER_AREA. vector: the horizontal pass in this build's vector kernel.
+static void expect_linear_exact_resize_equals_opencvs(bool vector)
 {
 	std::mt19937 rng(7);
 	std::uniform_int_distribution<int> side(1, 200);
@@ -81,14 +81,17 @@ TEST(HaarCascade, LinearExactResizeEqualsOpenCvs)
 				     std::max(1, cvRound(sh / std::pow(1.1f, float(trial % 17)))));
 		if (trial % 50 == 1)
 			d = cv::Size(std::max(1, sw / 2), std::max(1, sh / 2));
-		const cv::Mat src = big(cv::Rect(trial % 37, trial % 23, sw, sh));
+		// Views, and every third image on its own, where a row's last pixels end its
+		// buffer: the vector pass must not read past them.
+		const cv::Mat view = big(cv::Rect(trial % 37, trial % 23, sw, sh));
+		const cv::Mat src = trial % 3 == 0 ? view.clone() : view;
 		cv::Mat want;
 		cv::resize(src, want, d, 0, 0, cv::INTER_LINEAR_EXACT);
 		dst.assign(std::size_t(d.area()), 0);
 		rows.assign(std::size_t(2 * d.width), 0);
 		xo.assign(std::size_t(d.width), 0);
 		xc.assign(std::size_t(d.width), 0);
-		linear_exact_resize(src, d, dst.data(), rows.data(), xo.data(), xc.data());
+		linear_exact_resize(src, d, dst.data(), rows.data(), xo.data(), xc.data(), vector);
 		const cv::Mat got(d, CV_8U, dst.data());
 		ASSERT_EQ(cv::countNonZero(got != want), 0)
 			<< sw << "x" << sh << " -> " << d.width << "x" << d.height;
@@ -104,11 +107,23 @@ TEST(HaarCascade, LinearExactResizeEqualsOpenCvs)
 		rows.assign(std::size_t(2 * d.width), 0);
 		xo.assign(std::size_t(d.width), 0);
 		xc.assign(std::size_t(d.width), 0);
-		linear_exact_resize(src, d, dst.data(), rows.data(), xo.data(), xc.data());
+		linear_exact_resize(src, d, dst.data(), rows.data(), xo.data(), xc.data(), vector);
 		ASSERT_EQ(cv::countNonZero(cv::Mat(d, CV_8U, dst.data()) != want), 0) << w;
 		++compared;
 	}
 	EXPECT_EQ(compared, 660);
+}
+
+TEST(HaarCascade, LinearExactResizeEqualsOpenCvs)
+{
+	expect_linear_exact_resize_equals_opencvs(false);
+}
+
+TEST(HaarCascade, LinearExactResizeInVectorsEqualsOpenCvs)
+{
+	if (!HaarCascade::simd_available())
+		GTEST_SKIP() << "no vector kernels in this build or on this CPU";
+	expect_linear_exact_resize_equals_opencvs(true);
 }
 
 // Synthetic images: noise (deep in the cascade nowhere), flat (the variance gate), a

@@ -247,4 +247,39 @@ void haar_integral_row_avx2(const std::uint8_t *p, int w, const std::int32_t *su
 	}
 }
 
+int haar_resize_row_avx2(const std::uint8_t *s, int sw, int x, int end, const int *xo,
+			 const int *xc, std::uint16_t *r)
+{
+	// Eight outputs whose pixel pairs lie within 16 bytes of the first: one load, and a
+	// byte shuffle puts each output's pair (p0, p1) side by side; then (256 - c1) p0 + c1 p1
+	// per output is one multiply-add of words, at most 256 * 255, which the unsigned pack
+	// keeps. Wider groups (factors above about 2, the small scales) stop the loop.
+	const __m128i one = _mm_set1_epi8(1);
+	const __m256i full = _mm256_set1_epi32(256);
+	for (; x + 8 <= end; x += 8) {
+		const int base = xo[x];
+		if (xo[x + 7] + 1 - base > 15 || base + 16 > sw)
+			break;
+		const __m256i d = _mm256_sub_epi32(
+			_mm256_loadu_si256(reinterpret_cast<const __m256i *>(xo + x)),
+			_mm256_set1_epi32(base));
+		// The eight differences as bytes, then each beside itself plus one.
+		const __m128i d16 =
+			_mm_packus_epi32(_mm256_castsi256_si128(d), _mm256_extracti128_si256(d, 1));
+		const __m128i d8 = _mm_packus_epi16(d16, d16);
+		const __m128i control = _mm_unpacklo_epi8(d8, _mm_add_epi8(d8, one));
+		const __m128i pairs = _mm_shuffle_epi8(
+			_mm_loadu_si128(reinterpret_cast<const __m128i *>(s + base)), control);
+		const __m256i c1 = _mm256_loadu_si256(reinterpret_cast<const __m256i *>(xc + x));
+		const __m256i w =
+			_mm256_or_si256(_mm256_sub_epi32(full, c1), _mm256_slli_epi32(c1, 16));
+		const __m256i v = _mm256_madd_epi16(_mm256_cvtepu8_epi16(pairs), w);
+		const __m256i packed = _mm256_permute4x64_epi64(_mm256_packus_epi32(v, v),
+								_MM_SHUFFLE(3, 1, 2, 0));
+		_mm_storeu_si128(reinterpret_cast<__m128i *>(r + x),
+				 _mm256_castsi256_si128(packed));
+	}
+	return x;
+}
+
 } // namespace handtrack::simd

@@ -275,4 +275,36 @@ void haar_integral_row_neon(const std::uint8_t *p, int w, const std::int32_t *su
 	}
 }
 
+int haar_resize_row_neon(const std::uint8_t *s, int sw, int x, int end, const int *xo,
+			 const int *xc, std::uint16_t *r)
+{
+	// As the AVX2 kernel: eight outputs whose pixel pairs lie within 16 bytes of the first,
+	// one load and a table lookup (vqtbl1q) put each output's pair side by side; then
+	// (256 - c1) p0 + c1 p1 in 32 bits, at most 256 * 255. Wider groups stop the loop.
+	for (; x + 8 <= end; x += 8) {
+		const int base = xo[x];
+		if (xo[x + 7] + 1 - base > 15 || base + 16 > sw)
+			break;
+		const int32x4_t b = vdupq_n_s32(base);
+		const uint32x4_t d0 = vreinterpretq_u32_s32(vsubq_s32(vld1q_s32(xo + x), b)),
+				 d1 = vreinterpretq_u32_s32(vsubq_s32(vld1q_s32(xo + x + 4), b));
+		const uint8x8_t d8 = vmovn_u16(vcombine_u16(vmovn_u32(d0), vmovn_u32(d1)));
+		const uint8x8x2_t z = vzip_u8(d8, vadd_u8(d8, vdup_n_u8(1)));
+		const uint16x8_t pairs = vreinterpretq_u16_u8(
+			vqtbl1q_u8(vld1q_u8(s + base), vcombine_u8(z.val[0], z.val[1])));
+		// Little-endian: p0 the low byte of each lane, p1 the high.
+		const uint16x8_t p0 = vandq_u16(pairs, vdupq_n_u16(0xff)),
+				 p1 = vshrq_n_u16(pairs, 8);
+		const uint16x8_t c1 =
+			vcombine_u16(vmovn_u32(vreinterpretq_u32_s32(vld1q_s32(xc + x))),
+				     vmovn_u32(vreinterpretq_u32_s32(vld1q_s32(xc + x + 4))));
+		const uint16x8_t c0 = vsubq_u16(vdupq_n_u16(256), c1);
+		const uint32x4_t lo = vmlal_u16(vmull_u16(vget_low_u16(c0), vget_low_u16(p0)),
+						vget_low_u16(c1), vget_low_u16(p1));
+		const uint32x4_t hi = vmlal_high_u16(vmull_high_u16(c0, p0), c1, p1);
+		vst1q_u16(r + x, vcombine_u16(vmovn_u32(lo), vmovn_u32(hi)));
+	}
+	return x;
+}
+
 } // namespace handtrack::simd
