@@ -150,6 +150,8 @@ void half_area(const cv::Mat &src, cv::Size size, std::uint8_t *dst)
 void linear_exact_resize(const cv::Mat &src, cv::Size size, std::uint8_t *dst, std::uint16_t *rows,
 			 int *x_offset, int *x_coeff, bool vector)
 {
+	// The kernel is AVX2 on x86-64: asked for on a CPU without it, the scalar pass runs.
+	vector = vector && HaarCascade::simd_available();
 	const int sw = src.cols, sh = src.rows, dw = size.width, dh = size.height;
 	if (size == src.size()) {
 		for (int y = 0; y < sh; ++y)

@@ -162,7 +162,8 @@ private:
 // cv::resize(src, dst, size, 0, 0, cv::INTER_LINEAR_EXACT) for CV_8UC1 into dst, a buffer of
 // size.area() bytes (rows packed), with rows (2 * size.width uint16) and x_offset, x_coeff
 // (2 * size.width ints) as scratch; vector: the horizontal pass in this build's vector kernel
-// (where HaarCascade::simd_available()), the same bytes. Exposed for its test.
+// where HaarCascade::simd_available() (else the scalar pass), the same bytes. Exposed for its
+// test.
 void linear_exact_resize(const cv::Mat &src, cv::Size size, std::uint8_t *dst, std::uint16_t *rows,
 			 int *x_offset, int *x_coeff, bool vector = false);
 

@@ -80,7 +80,7 @@ int stage_group(Corners corners, __m256 norm, const HaarCascade::Node *node, int
 }
 
 // The same with each of the stage's distinct corners (shared, listed of them; the nodes' c
-// index them) taken once, all before the nodes run: 1.1x faster through the cascade where
+// index them) taken once, all before the nodes run: 1.07x faster through the cascade where
 // they are fewer than 4 in 5 of the corners its rectangles name. The same values, so the
 // same sums.
 template <class Corners>
