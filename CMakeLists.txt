@@ -112,6 +112,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
 	target_sources(handtrack PRIVATE src/simd/runs_sse2.cpp src/simd/runs_avx2.cpp)
 	set_source_files_properties(src/simd/runs_avx2.cpp PROPERTIES COMPILE_OPTIONS -mavx2)
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_RUNS_SSE2 HANDTRACK_RUNS_AVX2)
+	# TemplateMatcher's cross term (src/simd/correlation_kernel.hpp), likewise.
+	target_sources(handtrack PRIVATE src/simd/correlation_sse2.cpp src/simd/correlation_avx2.cpp)
+	set_source_files_properties(src/simd/correlation_avx2.cpp PROPERTIES COMPILE_OPTIONS -mavx2)
+	target_compile_definitions(handtrack PRIVATE HANDTRACK_CORRELATION_SSE2
+		HANDTRACK_CORRELATION_AVX2)
 	# HaarCascade's stump over eight windows (src/simd/haar_avx2.cpp).
 	target_sources(handtrack PRIVATE src/simd/haar_avx2.cpp)
 	set_source_files_properties(src/simd/haar_avx2.cpp PROPERTIES COMPILE_OPTIONS
@@ -136,6 +141,12 @@ elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64|arm)")
 		set_source_files_properties(src/simd/colour_neon.cpp PROPERTIES COMPILE_OPTIONS -mfpu=neon)
 	endif()
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_COLOUR_NEON)
+	target_sources(handtrack PRIVATE src/simd/correlation_neon.cpp)
+	if(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+		set_source_files_properties(src/simd/correlation_neon.cpp PROPERTIES COMPILE_OPTIONS
+			-mfpu=neon)
+	endif()
+	target_compile_definitions(handtrack PRIVATE HANDTRACK_CORRELATION_NEON)
 	# The mixture kernel (src/simd/mixture_kernel.hpp) is built with the scalar code's
 	# contraction: on AArch64, whose baseline has FMA, GCC fuses a multiply into the add or
 	# subtraction that alone uses it, in gaussian_mixture.cpp as in Debian's OpenCV (whose masks

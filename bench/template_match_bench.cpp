@@ -3,7 +3,8 @@
 // it, on a real grey frame (frame 30 of each eval clip at 320x240, the default preset's
 // processing size). The template is a hand-sized patch from the frame's centre; the window,
 // as the tracker cuts it, the template plus half its larger side on every side. Each
-// iteration matches once per clip. Run pinned:
+// iteration matches once per clip. "ours" runs the fastest kernel this CPU has, "ours_scalar"
+// the scalar oracle. Run pinned:
 // taskset -c 0,1 build/bin/handtrack_bench --benchmark_filter=template_match
 #include "handtrack/template_match.hpp"
 
@@ -34,7 +35,7 @@ const std::vector<cv::Mat> &grey_frames()
 	return frames;
 }
 
-void run(benchmark::State &state, bool ours, cv::Size templ_size)
+void run(benchmark::State &state, bool ours, handtrack::Isa isa, cv::Size templ_size)
 {
 	const std::vector<cv::Mat> &frames = grey_frames();
 	if (frames.empty()) {
@@ -47,7 +48,7 @@ void run(benchmark::State &state, bool ours, cv::Size templ_size)
 	const cv::Rect window(at.x - margin, at.y - margin, templ_size.width + 2 * margin,
 			      templ_size.height + 2 * margin);
 	handtrack::TemplateMatcher matcher;
-	matcher.reserve(320);
+	matcher.reserve({320, 240});
 	cv::Mat scores;
 	for (auto _ : state)
 		for (const cv::Mat &grey : frames) {
@@ -55,7 +56,7 @@ void run(benchmark::State &state, bool ours, cv::Size templ_size)
 			const cv::Mat templ = grey(templ_rect + cv::Point(3, -3));
 			if (ours) {
 				handtrack::TemplateMatch m;
-				matcher.best(grey(window), templ, m);
+				matcher.best(grey(window), templ, m, isa);
 				benchmark::DoNotOptimize(m);
 			} else {
 				cv::matchTemplate(grey(window), templ, scores,
@@ -73,9 +74,12 @@ void run(benchmark::State &state, bool ours, cv::Size templ_size)
 	for (const cv::Size size : {cv::Size(40, 43), cv::Size(60, 63)}) {
 		const std::string s =
 			"/" + std::to_string(size.width) + "x" + std::to_string(size.height);
-		benchmark::RegisterBenchmark(("template_match/ours" + s).c_str(), run, true, size);
+		benchmark::RegisterBenchmark(("template_match/ours" + s).c_str(), run, true,
+					     handtrack::best_isa(), size);
+		benchmark::RegisterBenchmark(("template_match/ours_scalar" + s).c_str(), run, true,
+					     handtrack::Isa::Scalar, size);
 		benchmark::RegisterBenchmark(("template_match/opencv" + s).c_str(), run, false,
-					     size);
+					     handtrack::best_isa(), size);
 	}
 	return true;
 }();

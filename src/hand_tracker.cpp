@@ -330,7 +330,7 @@ void HandTracker::keep_template(Hand &h, const cv::Mat &grey)
 	// does not reallocate as the hand's size changes.
 	if (h.templ_store.cols < grey.cols || h.templ_store.rows < grey.rows) {
 		h.templ_store.create(grey.size(), CV_8U);
-		matcher_.reserve(grey.cols); // no window is wider than the frame
+		matcher_.reserve(grey.size()); // no window is larger than the frame
 	}
 	h.templ = h.templ_store(cv::Rect(0, 0, box.width, box.height));
 	grey(box).copyTo(h.templ);

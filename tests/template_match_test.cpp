@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <cstdint>
 #include <random>
+#include <vector>
 
 using namespace handtrack;
 
@@ -39,7 +41,73 @@ TemplateMatch by_definition(const cv::Mat &image, const cv::Mat &templ)
 	return best;
 }
 
+// The vector kernels this build and CPU have, and the scalar oracle.
+std::vector<Isa> vector_isas()
+{
+	std::vector<Isa> out;
+	for (Isa isa : {Isa::Scalar, Isa::Sse2, Isa::Avx2, Isa::Neon})
+		if (isa_available(isa))
+			out.push_back(isa);
+	return out;
+}
+
+// Every placement's sum of products, one multiply at a time in 64 bits.
+cv::Mat cross_by_definition(const cv::Mat &image, const cv::Mat &templ)
+{
+	cv::Mat out(image.rows - templ.rows + 1, image.cols - templ.cols + 1, CV_64F);
+	for (int oy = 0; oy < out.rows; ++oy)
+		for (int ox = 0; ox < out.cols; ++ox) {
+			std::int64_t c = 0;
+			for (int y = 0; y < templ.rows; ++y)
+				for (int x = 0; x < templ.cols; ++x)
+					c += std::int64_t(image.at<uchar>(oy + y, ox + x)) *
+					     templ.at<uchar>(y, x);
+			out.at<double>(oy, ox) = double(c);
+		}
+	return out;
+}
+
 } // namespace
+
+// The kernels put a placement in each lane, in blocks of up to eight vectors with a tail
+// block of the rest, and two template columns in each multiply: every count of placements
+// from 1 to past two full blocks, odd and even template widths, templates narrower than a
+// vector, and one of more than 66,051 pixels of 255 (the kernels' 32-bit sums then go in
+// bands of rows) give the definition's sums exactly.
+TEST(TemplateMatch, CrossTermsOfEveryKernelAreTheDefinitions)
+{
+	std::mt19937 rng(11);
+	TemplateMatcher matcher;
+	int cases = 0;
+	for (int tw : {1, 2, 3, 7, 16, 17, 40}) {
+		for (int nx = 1; nx <= 2 * 8 * 8 + 9; nx += (nx < 72 ? 1 : 7)) {
+			const int th = 1 + int(rng() % 5), ny = 1 + int(rng() % 3);
+			cv::Mat image(th + ny - 1, tw + nx - 1, CV_8U), templ(th, tw, CV_8U);
+			cv::randu(image, 0, 256);
+			cv::randu(templ, 0, 256);
+			const cv::Mat expected = cross_by_definition(image, templ);
+			for (Isa isa : vector_isas()) {
+				cv::Mat got;
+				ASSERT_TRUE(matcher.cross_terms(image, templ, got, isa));
+				ASSERT_EQ(cv::norm(got, expected, cv::NORM_INF), 0.0)
+					<< to_string(isa) << " tw " << tw << " nx " << nx;
+			}
+			++cases;
+		}
+	}
+	// 270 x 250 = 67,500 pixels of 255: 67,500 x 65,025 = 4,389,187,500 > 2^32.
+	const cv::Mat white(253, 275, CV_8U, cv::Scalar(255));
+	const cv::Mat big(250, 270, CV_8U, cv::Scalar(255));
+	for (Isa isa : vector_isas()) {
+		cv::Mat got;
+		ASSERT_TRUE(matcher.cross_terms(white, big, got, isa));
+		ASSERT_EQ(got.size(), cv::Size(6, 4));
+		for (int y = 0; y < got.rows; ++y)
+			for (int x = 0; x < got.cols; ++x)
+				ASSERT_EQ(got.at<double>(y, x), 4389187500.0) << to_string(isa);
+	}
+	EXPECT_GT(cases, 500);
+}
 
 TEST(TemplateMatch, ScoresByHand)
 {
@@ -72,6 +140,10 @@ TEST(TemplateMatch, FlatScoresZeroAndBadShapesAreRefused)
 	EXPECT_FALSE(matcher.best(templ, flat, m));
 	EXPECT_FALSE(matcher.best(flat, cv::Mat(), m));
 	EXPECT_FALSE(matcher.best(cv::Mat(5, 5, CV_8UC3), templ, m));
+	for (Isa isa : {Isa::Sse2, Isa::Avx2, Isa::Neon})
+		if (!isa_available(isa)) {
+			EXPECT_FALSE(matcher.best(flat, templ, m, isa)) << to_string(isa);
+		}
 }
 
 // Grey hand-sized patches of real frames, searched for near where they were cut (as the
@@ -82,7 +154,7 @@ TEST(TemplateMatch, AgreesWithOpenCvOnRealFrames)
 {
 	int compared = 0;
 	std::mt19937 rng(3);
-	TemplateMatcher matcher(64); // grows for the wider windows
+	TemplateMatcher matcher(cv::Size(64, 64)); // grows for the larger windows
 	test::for_eval_frames({10, 60}, [&](const std::string &clip, int index,
 					    const cv::Mat &bgr) {
 		cv::Mat grey;
@@ -101,6 +173,13 @@ TEST(TemplateMatch, AgreesWithOpenCvOnRealFrames)
 				const cv::Mat img = noisy(window);
 				TemplateMatch ours;
 				ASSERT_TRUE(matcher.best(img, templ, ours));
+				// Every kernel scores from the same exact sums: the same match.
+				for (Isa isa : vector_isas()) {
+					TemplateMatch other;
+					ASSERT_TRUE(matcher.best(img, templ, other, isa));
+					EXPECT_EQ(other.score, ours.score) << to_string(isa) << box;
+					EXPECT_EQ(other.at, ours.at) << to_string(isa) << box;
+				}
 				cv::Mat scores;
 				cv::matchTemplate(img, templ, scores, cv::TM_CCOEFF_NORMED);
 				double best;
