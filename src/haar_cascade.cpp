@@ -2,6 +2,8 @@
 
 #include "handtrack/lbp.hpp" // Isa
 
+#include "simd/avx2_clones.hpp"
+
 #include <opencv2/core/persistence.hpp>
 
 #include <algorithm>
@@ -112,6 +114,16 @@ void resize_row(const std::uint8_t *s, int sw, int dw, int min_x, int max_x, con
 	}
 }
 
+// The vertical pass of the exact bilinear resize: the two 8.8 rows weighted in 1/256 and
+// rounded to bytes. Built for AVX2 too (src/simd/avx2_clones.hpp), 16 pixels a step where
+// SSE2's build takes 8 (and emulates the 32-bit multiply).
+HANDTRACK_AVX2_CLONES void blend_rows(const std::uint16_t *r0, const std::uint16_t *r1,
+				      std::uint32_t c0, std::uint32_t c1, std::uint8_t *d, int n)
+{
+	for (int x = 0; x < n; ++x)
+		d[x] = std::uint8_t((r0[x] * c0 + r1[x] * c1 + 32768u) >> 16);
+}
+
 // Where output position val samples the source (OpenCV's interpolationLinear with
 // softdouble, which is IEEE double arithmetic): offset and weight of the second pixel
 // in 1/256, or a border side.
@@ -205,9 +217,7 @@ void linear_exact_resize(const cv::Mat &src, cv::Size size, std::uint8_t *dst, s
 		}
 		const std::uint16_t *r0 = resized(oy);
 		const std::uint16_t *r1 = resized(oy + 1);
-		const std::uint32_t c0 = std::uint32_t(256 - c1), cc1 = std::uint32_t(c1);
-		for (int x = 0; x < dw; ++x)
-			d[x] = std::uint8_t((r0[x] * c0 + r1[x] * cc1 + 32768u) >> 16);
+		blend_rows(r0, r1, std::uint32_t(256 - c1), std::uint32_t(c1), d, dw);
 	}
 }
 
