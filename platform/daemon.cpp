@@ -111,13 +111,15 @@ private:
 					break;
 				continue;
 			}
-			FrameResult result = tracker_->process(slot->image);
+			// The report goes out before the frame's learning, which it does not
+			// depend on (Tracker::process_deferring_learning); the slot is kept until
+			// that learning, which may read the captured frame, is done.
+			FrameResult result = tracker_->process_deferring_learning(slot->image);
 			result.frame = slot->sequence;
 			context.t_capture_ns = slot->timestamp_ns;
 			if (overlay_ != nullptr && overlay_->take(result.frame))
 				overlay_->offer(slot->image, result, tracker_->debug().skin,
 						tracker_->clusters(), fps());
-			ring_.end_read();
 
 			// Exact and race-free, unlike reading the ring's counter now: the capture
 			// thread numbers frames 0, 1, 2..., the ring drops only the oldest, so the
@@ -126,6 +128,8 @@ private:
 			context.t_publish_ns = now_ns();
 			write_hands_report(result, context, line_);
 			publisher_.post(line_);
+			tracker_->finish_learning();
+			ring_.end_read();
 			++context.seq;
 			frames_.store(context.seq, std::memory_order_relaxed);
 			update_fps(context.t_publish_ns);

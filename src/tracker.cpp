@@ -348,8 +348,10 @@ struct Tracker::Impl {
 		associate(dbg.labels, found, predicted, assoc);
 	}
 
-	FrameResult process(const cv::Mat &input)
+	FrameResult process(const cv::Mat &input, bool may_defer)
 	{
+		finish_learning();
+		defer_learning = may_defer;
 		const auto start = std::chrono::steady_clock::now();
 		lap_start = start;
 		if (const AllocationProbe probe =
@@ -364,6 +366,27 @@ struct Tracker::Impl {
 		stats.face_full_searches = face.full_searches();
 		stats.face_local_searches = face.local_searches();
 		return r;
+	}
+
+	// A frame's learn_hands() left for finish_learning() (process_deferring_learning).
+	bool defer_learning = false, learning_pending = false;
+	std::int64_t pending_frame = 0;
+
+	void finish_learning()
+	{
+		if (!learning_pending)
+			return;
+		learning_pending = false;
+		const auto t0 = std::chrono::steady_clock::now();
+		learn_hands(pending_frame);
+		const double s =
+			std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+				.count();
+		stats.seconds += s;
+		stats.learning_seconds += s;
+		stats.stage_seconds[size_t(Stage::Hands)] += s;
+		stats.sift_runs = learner->sift_runs();
+		++stats.deferred_learning;
 	}
 
 	std::chrono::steady_clock::time_point lap_start;
@@ -535,9 +558,16 @@ struct Tracker::Impl {
 		if (detector)
 			verify_hands(r.frame);
 		if (learner) {
-			const auto t0 = Clock::now();
-			learn_hands(r.frame);
-			learning += Clock::now() - t0;
+			// Nothing after this reads what learning changes (the databases) unless a
+			// hand is to be started or re-acquired: then it runs now, else it may wait.
+			if (defer_learning && !hands.wants_hand()) {
+				learning_pending = true;
+				pending_frame = r.frame;
+			} else {
+				const auto t0 = Clock::now();
+				learn_hands(r.frame);
+				learning += Clock::now() - t0;
+			}
 		}
 		if (hands.wants_hand()) {
 			candidates.clear();
@@ -644,7 +674,15 @@ std::unique_ptr<Tracker> Tracker::create(const Config &config, std::string *erro
 
 FrameResult Tracker::process(const cv::Mat &bgr)
 {
-	return impl_->process(bgr);
+	return impl_->process(bgr, false);
+}
+FrameResult Tracker::process_deferring_learning(const cv::Mat &bgr)
+{
+	return impl_->process(bgr, true);
+}
+void Tracker::finish_learning()
+{
+	impl_->finish_learning();
 }
 const TrackerDebug &Tracker::debug() const
 {
@@ -665,6 +703,7 @@ const Config &Tracker::config() const
 
 void Tracker::reset()
 {
+	impl_->learning_pending = false;
 	impl_->face.reset();
 	impl_->skin.reset();
 	impl_->background.reset();

@@ -8,6 +8,7 @@
 #include "handtrack/hand_features.hpp"
 #include "handtrack/hand_learner.hpp"
 #include "handtrack/synthetic_scene.hpp"
+#include "handtrack/tracker.hpp"
 #include "handtrack/types.hpp"
 
 #include <gtest/gtest.h>
@@ -171,6 +172,52 @@ TEST_F(LearningScene, TheHandStopsBesideTheBallAndStaysOnTheHand)
 			continue;
 		EXPECT_LE(error_px(run, f, Side::Right), kRadiusPx) << "frame " << f;
 	}
+}
+
+// The daemon publishes a frame's report before its learning (Tracker::
+// process_deferring_learning, then finish_learning): the same tracks as process() on every
+// frame of the scene, whether the caller finishes the learning itself or leaves it to the
+// next frame, with learning left over on most learning frames and done at once on those
+// where a hand comes back.
+TEST_F(LearningScene, LearningAfterTheReportGivesTheSameTracks)
+{
+	Config config = Config::defaults();
+	config.mode = Mode::DTL;
+	std::string error;
+	const std::unique_ptr<handtrack::Tracker> plain = handtrack::Tracker::create(config,
+										     &error),
+						  late = handtrack::Tracker::create(config, &error);
+	ASSERT_TRUE(plain && late) << error;
+	const handtrack::SyntheticScene scene("wristband");
+	// Two frames in turn: learning left to the next call still reads its own frame.
+	cv::Mat frames[2];
+	handtrack::SceneTruth truth;
+	int reacquired = 0;
+	for (int f = 0; f < scene.frame_count(); ++f) {
+		cv::Mat &bgr = frames[f % 2];
+		scene.render(f, bgr, truth);
+		const handtrack::FrameResult a = plain->process(bgr);
+		const handtrack::FrameResult b = late->process_deferring_learning(bgr);
+		// Learning frames are every third: this leaves every other one to the next call.
+		if (f % 2 == 0)
+			late->finish_learning();
+		for (Side s : handtrack::kSides) {
+			const auto &x = a.hand(s), &y = b.hand(s);
+			ASSERT_EQ(x.state, y.state) << f;
+			ASSERT_EQ(x.event, y.event) << f;
+			ASSERT_EQ(x.ellipse.cx, y.ellipse.cx) << f;
+			ASSERT_EQ(x.ellipse.cy, y.ellipse.cy) << f;
+			ASSERT_EQ(x.ellipse.alpha, y.ellipse.alpha) << f;
+			ASSERT_EQ(x.confidence, y.confidence) << f;
+			reacquired += x.event == HandEvent::Reacquired;
+		}
+	}
+	late->finish_learning();
+	EXPECT_EQ(late->stats().sift_runs, plain->stats().sift_runs);
+	EXPECT_EQ(plain->stats().deferred_learning, 0);
+	// learn_every = 3: about a third of the 200 frames learn, nearly all after the report.
+	EXPECT_GT(late->stats().deferred_learning, 40);
+	EXPECT_GT(reacquired, 0);
 }
 
 TEST_F(LearningScene, TheSameInputGivesTheSameOutput)

@@ -40,9 +40,10 @@ const char *stage_name(Stage s);
 // What the frames so far cost, for the tools' reports (not for tests).
 struct TrackerStats {
 	std::int64_t frames = 0;
-	double seconds = 0.0;          // in process()
-	double learning_seconds = 0.0; // of which in the learning phase (DTL)
-	std::int64_t sift_runs = 0;    // SIFT extractions (DTL)
+	double seconds = 0.0;               // in process()
+	double learning_seconds = 0.0;      // of which in the learning phase (DTL)
+	std::int64_t sift_runs = 0;         // SIFT extractions (DTL)
+	std::int64_t deferred_learning = 0; // frames whose learning finish_learning() did
 	// Per Stage; the learning phase is counted in Hands and, apart, in learning_seconds.
 	std::array<double, std::size_t(Stage::Count)> stage_seconds{};
 	long face_full_searches = 0, face_local_searches = 0;
@@ -65,6 +66,15 @@ public:
 
 	// bgr: CV_8UC3 frame. Positions in the result are in this frame's pixels.
 	FrameResult process(const cv::Mat &bgr);
+	// process(), but in DTL the frame's learning (SIFT on the tracked hands, their databases
+	// updated) is left for finish_learning() when nothing in the result depends on it: when
+	// no hand is to be started or re-acquired this frame. A caller that publishes first (the
+	// daemon) calls finish_learning() after, so a learning frame's latency leaves out its 1 to
+	// 3 ms of learning. Learning may read bgr (learning.source_resolution), so bgr must stay
+	// valid and unchanged until finish_learning() or the next process*() call, which finishes
+	// what is left first (reset() drops it): the tracks are process()'s, frame for frame.
+	FrameResult process_deferring_learning(const cv::Mat &bgr);
+	void finish_learning();
 	const TrackerDebug &debug() const;
 	// The clusters of the last frame that survived the filters (debug().labels holds their
 	// labels), at processing size: what the overlay draws. A reference to the tracker's own
