@@ -32,7 +32,7 @@ public:
 		if (next_ >= scene_.frame_count())
 			return false;
 		SceneTruth truth;
-		scene_.render(next_, bgr, truth);
+		scene_.render(next_, bgr, truth, buffers_);
 		info.sequence = next_++;
 		info.timestamp_ns = steady_now_ns();
 		info.truth = truth;
@@ -52,6 +52,7 @@ public:
 
 private:
 	SyntheticScene scene_;
+	SyntheticScene::Buffers buffers_;
 	int next_ = 0;
 };
 

@@ -282,15 +282,21 @@ HandRaster draw_hand(cv::Point2d palm_px, double tilt, double px, int mirror)
 	return hand;
 }
 
-// Copies a hand's canvas into a frame-sized mask (clipped at the frame's edge).
-cv::Mat frame_mask(const HandRaster &hand, cv::Size size)
+// A frame-sized mask of zeros in m, its memory kept when it has the size.
+void clear_mask(cv::Mat &m, cv::Size size)
 {
-	cv::Mat full = cv::Mat::zeros(size, CV_8U);
+	m.create(size, CV_8U);
+	m.setTo(0);
+}
+
+// Copies a hand's canvas into a frame-sized mask (clipped at the frame's edge).
+void frame_mask(const HandRaster &hand, cv::Size size, cv::Mat &full)
+{
+	clear_mask(full, size);
 	const cv::Rect canvas(hand.origin, hand.mask.size());
 	const cv::Rect inside = canvas & cv::Rect(cv::Point(), size);
 	if (!inside.empty())
 		hand.mask(inside - hand.origin).copyTo(full(inside));
-	return full;
 }
 
 void paint_hand(cv::Mat &bgr, const HandRaster &hand, const cv::Mat &texture, bool mirror_texture)
@@ -315,29 +321,39 @@ void paint_hand(cv::Mat &bgr, const HandRaster &hand, const cv::Mat &texture, bo
 	}
 }
 
-// A forearm in its sleeve, from the elbow to the wrist, with a darker cuff.
-cv::Mat draw_sleeve(cv::Mat &bgr, cv::Point2d elbow, const HandRaster &hand, double px, int seed)
+// A forearm in its sleeve, from the elbow to the wrist, with a darker cuff; its mask into
+// mask (cloth and cuff are scratch).
+void draw_sleeve(cv::Mat &bgr, cv::Point2d elbow, const HandRaster &hand, double px, int seed,
+		 cv::Mat &mask, cv::Mat &cloth, cv::Mat &cuff)
 {
-	cv::Mat mask = cv::Mat::zeros(bgr.size(), CV_8U);
+	clear_mask(mask, bgr.size());
 	const double elbow_radius = kForearmRadius * px;
 	// A thin dark seam around the sleeve keeps the forearm visible against the shirt.
 	const double seam = 1.4 * px;
 	draw_capsule(mask, elbow, hand.wrist, elbow_radius + seam, hand.wrist_radius + seam,
 		     cv::Scalar(255));
-	cv::Mat cloth = cv::Mat::zeros(bgr.size(), CV_8U);
+	clear_mask(cloth, bgr.size());
 	draw_capsule(cloth, elbow, hand.wrist, elbow_radius, hand.wrist_radius, cv::Scalar(255));
-	cv::Mat cuff = cv::Mat::zeros(bgr.size(), CV_8U);
+	clear_mask(cuff, bgr.size());
 	const cv::Point2d along = hand.wrist - elbow;
 	const double length = std::max(1e-6, std::hypot(along.x, along.y));
 	const cv::Point2d cuff_start = hand.wrist - along * (std::min(length, 9.0 * px) / length);
 	draw_capsule(cuff, cuff_start, hand.wrist, hand.wrist_radius, hand.wrist_radius,
 		     cv::Scalar(255));
-	for (int y = 0; y < bgr.rows; ++y) {
+	// Only the sleeve's box can be in its mask: both end circles, a pixel wider each side.
+	const double reach = std::max(elbow_radius, hand.wrist_radius) + seam + 2.0;
+	const cv::Rect box =
+		cv::Rect(cv::Point(cvFloor(std::min(elbow.x, hand.wrist.x) - reach),
+				   cvFloor(std::min(elbow.y, hand.wrist.y) - reach)),
+			 cv::Point(cvCeil(std::max(elbow.x, hand.wrist.x) + reach) + 1,
+				   cvCeil(std::max(elbow.y, hand.wrist.y) + reach) + 1)) &
+		cv::Rect(cv::Point(), bgr.size());
+	for (int y = box.y; y < box.y + box.height; ++y) {
 		const uchar *m = mask.ptr<uchar>(y);
 		const uchar *inner = cloth.ptr<uchar>(y);
 		const uchar *c = cuff.ptr<uchar>(y);
 		cv::Vec3b *out = bgr.ptr<cv::Vec3b>(y);
-		for (int x = 0; x < bgr.cols; ++x) {
+		for (int x = box.x; x < box.x + box.width; ++x) {
 			if (!m[x])
 				continue;
 			const double weave = hash_noise(hash_xyz(x, y, seed), 0, 4.0);
@@ -345,7 +361,6 @@ cv::Mat draw_sleeve(cv::Mat &bgr, cv::Point2d elbow, const HandRaster &hand, dou
 			out[x] = to_pixel(kSleeve * light + cv::Vec3d(weave, weave, weave));
 		}
 	}
-	return mask;
 }
 
 // The hand tilts with its forearm, but less, as a relaxed wrist does.
@@ -375,15 +390,15 @@ const std::array<std::array<cv::Vec3b, kBandColumns>, kBandRows> kBandPattern{{
 }};
 
 // Paints the band over the sleeve, pinned to the forearm so it moves and turns with the hand,
-// and returns its frame-sized mask. Drawn without anti-aliasing, so that no pixel blends
-// a band colour into skin or cloth.
-cv::Mat paint_band(cv::Mat &bgr, cv::Point2d elbow, const HandRaster &hand, double px)
+// and draws its frame-sized mask into mask. Drawn without anti-aliasing, so that no pixel
+// blends a band colour into skin or cloth.
+void paint_band(cv::Mat &bgr, cv::Point2d elbow, const HandRaster &hand, double px, cv::Mat &mask)
 {
-	cv::Mat mask = cv::Mat::zeros(bgr.size(), CV_8U);
+	clear_mask(mask, bgr.size());
 	cv::Point2d along = elbow - hand.wrist;
 	const double forearm = std::hypot(along.x, along.y);
 	if (forearm < 1e-6)
-		return mask;
+		return;
 	along /= forearm;
 	const cv::Point2d across(-along.y, along.x);
 	// Never past the elbow, when the hand comes down beside it.
@@ -420,7 +435,6 @@ cv::Mat paint_band(cv::Mat &bgr, cv::Point2d elbow, const HandRaster &hand, doub
 			m[x] = 255;
 		}
 	}
-	return mask;
 }
 
 // ---- the "rwth" recording ----
@@ -1128,18 +1142,26 @@ SyntheticScene::FramePlan SyntheticScene::plan(int t) const
 
 void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth) const
 {
-	draw_frame(index, bgr, truth, nullptr);
+	Buffers buffers;
+	draw_frame(index, bgr, truth, nullptr, buffers);
+}
+
+void SyntheticScene::render(int index, cv::Mat &bgr, SceneTruth &truth, Buffers &buffers) const
+{
+	draw_frame(index, bgr, truth, nullptr, buffers);
 }
 
 cv::Mat SyntheticScene::band_mask(int index) const
 {
 	cv::Mat bgr, band;
 	SceneTruth truth;
-	draw_frame(index, bgr, truth, &band);
-	return band;
+	Buffers buffers;
+	draw_frame(index, bgr, truth, &band, buffers);
+	return band; // it holds its memory when buffers go
 }
 
-void SyntheticScene::draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::Mat *band) const
+void SyntheticScene::draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::Mat *band,
+				Buffers &buffers) const
 {
 	if (index < 0 || index >= frames_)
 		throw std::out_of_range("synthetic scene '" + name_ + "' has frames 0.." +
@@ -1151,7 +1173,9 @@ void SyntheticScene::draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::
 								: background_;
 	background.copyTo(bgr);
 	// The band's pixels that still show; whatever is drawn over them later clears them.
-	cv::Mat band_shown = cv::Mat::zeros(size_, CV_8U);
+	// (Once the band is painted, they are its own mask's.)
+	cv::Mat *shown = &buffers.shown;
+	clear_mask(*shown, size_);
 
 	auto paint_ball = [&] {
 		const cv::Point2d centre = to_pixels(*p.ball);
@@ -1162,7 +1186,7 @@ void SyntheticScene::draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::
 			cv::Rect(cv::Point(), size_);
 		for (int y = box.y; y < box.y + box.height; ++y) {
 			const uchar *person = person_mask_.ptr<uchar>(y);
-			uchar *shown = band_shown.ptr<uchar>(y);
+			uchar *shown_row = shown->ptr<uchar>(y);
 			cv::Vec3b *out = bgr.ptr<cv::Vec3b>(y);
 			for (int x = box.x; x < box.x + box.width; ++x) {
 				const cv::Point2d d = (cv::Point2d(x, y) - centre) / radius;
@@ -1179,7 +1203,7 @@ void SyntheticScene::draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::
 				const cv::Vec3d grain(hash_noise(h, 0, 4.0), hash_noise(h, 1, 4.0),
 						      hash_noise(h, 2, 4.0));
 				out[x] = to_pixel((kSkin + grain) * light);
-				shown[x] = 0;
+				shown_row[x] = 0;
 			}
 		}
 	};
@@ -1188,29 +1212,31 @@ void SyntheticScene::draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::
 
 	const std::array<cv::Point2d, 2> elbows{to_pixels(kRightElbow), to_pixels(kLeftElbow)};
 	std::array<HandRaster, 2> hands;
-	std::array<cv::Mat, 2> sleeves, masks;
+	std::array<cv::Mat, 2> &sleeves = buffers.sleeves, &masks = buffers.hands;
 	const int back = 1 - p.front;
 	for (const int h : {back, p.front}) {
 		const HandPose &pose = p.hands[h];
 		// The texture tile is only big enough for hands up to kMaxHandScale.
 		const double px = scale_ * std::min(pose.scale, kMaxHandScale);
 		hands[h] = draw_hand(to_pixels(pose.palm), pose.tilt, px, h == 0 ? 1 : -1);
-		sleeves[h] = draw_sleeve(bgr, elbows[h], hands[h], px, 21 + h);
-		band_shown.setTo(0, sleeves[h]);
+		draw_sleeve(bgr, elbows[h], hands[h], px, 21 + h, sleeves[h], buffers.cloth,
+			    buffers.cuff);
+		shown->setTo(0, sleeves[h]);
 		if (h == 0 && p.wristband) {
 			// In front of the sleeve, hiding what is behind it as the sleeve does.
-			band_shown = paint_band(bgr, elbows[h], hands[h], px);
-			sleeves[h] |= band_shown;
+			paint_band(bgr, elbows[h], hands[h], px, buffers.band);
+			shown = &buffers.band;
+			sleeves[h] |= *shown;
 		}
 		paint_hand(bgr, hands[h], skin_texture_, h == 1);
-		masks[h] = frame_mask(hands[h], size_);
-		band_shown.setTo(0, masks[h]);
+		frame_mask(hands[h], size_, masks[h]);
+		shown->setTo(0, masks[h]);
 	}
 	// "wristband": in front of the person, forearms included; the hands never reach it.
 	if (p.ball && p.ball_in_front)
 		paint_ball();
 	if (band != nullptr)
-		*band = band_shown;
+		*band = *shown;
 
 	truth = SceneTruth{};
 	truth.face_frontal = p.view == HeadView::Frontal;
@@ -1225,8 +1251,9 @@ void SyntheticScene::draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::
 		const double area = cv::countNonZero(hands[h].mask);
 		int visible = cv::countNonZero(masks[h]);
 		if (h == back) {
-			const cv::Mat hidden = masks[h] & (masks[p.front] | sleeves[p.front]);
-			const int hidden_pixels = cv::countNonZero(hidden);
+			cv::bitwise_or(masks[p.front], sleeves[p.front], buffers.cover);
+			cv::bitwise_and(masks[h], buffers.cover, buffers.hidden);
+			const int hidden_pixels = cv::countNonZero(buffers.hidden);
 			out.occluded_fraction = hidden_pixels / area;
 			visible -= hidden_pixels;
 		}
@@ -1235,14 +1262,21 @@ void SyntheticScene::draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::
 
 	if (p.gain != 1.0)
 		bgr.convertTo(bgr, -1, p.gain);
-	// Sensor noise, a function of the pixel and the frame index only.
+	// Sensor noise, a function of the pixel and the frame index only: each byte of the hash
+	// picks a step, rounded once into a table.
+	static const std::array<int, 256> steps = [] {
+		std::array<int, 256> t{};
+		for (int b = 0; b < 256; ++b)
+			t[size_t(b)] = cvRound(hash_noise(std::uint32_t(b), 0, 3.0));
+		return t;
+	}();
 	for (int y = 0; y < bgr.rows; ++y) {
 		cv::Vec3b *out = bgr.ptr<cv::Vec3b>(y);
 		for (int x = 0; x < bgr.cols; ++x) {
 			const std::uint32_t h = hash_xyz(x, y, index);
 			for (int c = 0; c < 3; ++c)
-				out[x][c] = cv::saturate_cast<uchar>(
-					out[x][c] + cvRound(hash_noise(h, c, 3.0)));
+				out[x][c] = cv::saturate_cast<uchar>(out[x][c] +
+								     steps[(h >> (8 * c)) & 0xffU]);
 		}
 	}
 }

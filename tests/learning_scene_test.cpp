@@ -99,6 +99,20 @@ int cluster_at(const std::vector<handtrack::Cluster> &cs, const cv::Mat &labels,
 	return -1;
 }
 
+// Both hands of two results of frame f, to the bit.
+void expect_same_hands(const handtrack::FrameResult &a, const handtrack::FrameResult &b, size_t f)
+{
+	for (Side s : handtrack::kSides) {
+		const auto &x = a.hand(s), &y = b.hand(s);
+		EXPECT_EQ(x.state, y.state) << f;
+		EXPECT_EQ(x.event, y.event) << f;
+		EXPECT_EQ(x.ellipse.cx, y.ellipse.cx) << f;
+		EXPECT_EQ(x.ellipse.cy, y.ellipse.cy) << f;
+		EXPECT_EQ(x.ellipse.alpha, y.ellipse.alpha) << f;
+		EXPECT_EQ(x.confidence, y.confidence) << f;
+	}
+}
+
 class LearningScene : public testing::Test
 {
 protected:
@@ -201,16 +215,11 @@ TEST_F(LearningScene, LearningAfterTheReportGivesTheSameTracks)
 		// Learning frames are every third: this leaves every other one to the next call.
 		if (f % 2 == 0)
 			late->finish_learning();
-		for (Side s : handtrack::kSides) {
-			const auto &x = a.hand(s), &y = b.hand(s);
-			ASSERT_EQ(x.state, y.state) << f;
-			ASSERT_EQ(x.event, y.event) << f;
-			ASSERT_EQ(x.ellipse.cx, y.ellipse.cx) << f;
-			ASSERT_EQ(x.ellipse.cy, y.ellipse.cy) << f;
-			ASSERT_EQ(x.ellipse.alpha, y.ellipse.alpha) << f;
-			ASSERT_EQ(x.confidence, y.confidence) << f;
-			reacquired += x.event == HandEvent::Reacquired;
-		}
+		expect_same_hands(a, b, size_t(f));
+		if (HasFailure())
+			return; // the first frame that differs is the one to look at
+		for (Side s : handtrack::kSides)
+			reacquired += a.hand(s).event == HandEvent::Reacquired;
 	}
 	late->finish_learning();
 	EXPECT_EQ(late->stats().sift_runs, plain->stats().sift_runs);
@@ -230,15 +239,7 @@ TEST_F(LearningScene, TheSameInputGivesTheSameOutput)
 	const ClipRun &first = *dtl_;
 	ASSERT_EQ(again.results.size(), first.results.size());
 	for (size_t f = 0; f < first.results.size(); ++f)
-		for (Side s : handtrack::kSides) {
-			const auto &a = first.results[f].hand(s), &b = again.results[f].hand(s);
-			EXPECT_EQ(a.state, b.state) << f;
-			EXPECT_EQ(a.event, b.event) << f;
-			EXPECT_EQ(a.ellipse.cx, b.ellipse.cx) << f;
-			EXPECT_EQ(a.ellipse.cy, b.ellipse.cy) << f;
-			EXPECT_EQ(a.ellipse.alpha, b.ellipse.alpha) << f;
-			EXPECT_EQ(a.confidence, b.confidence) << f;
-		}
+		expect_same_hands(first.results[f], again.results[f], f);
 }
 
 TEST(LearningStageOnTheScene, VotingPicksTheHandOverTheBallItTouches)

@@ -241,7 +241,8 @@ TEST(SyntheticScene, SameFrameTwiceIsIdentical)
 
 TEST(SyntheticScene, OutOfOrderRenderingMatchesInOrder)
 {
-	for (const std::string name : {"occlusion", "distractor", "face_turn", "wristband"}) {
+	for (const std::string name :
+	     {"basic", "crossing", "occlusion", "distractor", "face_turn", "wristband"}) {
 		const SyntheticScene forward(name);
 		const SyntheticScene backward(name);
 		const int n = forward.frame_count();
@@ -249,15 +250,17 @@ TEST(SyntheticScene, OutOfOrderRenderingMatchesInOrder)
 		std::vector<SceneTruth> truths(n);
 		for (int i = 0; i < n; ++i)
 			forward.render(i, frames[i], truths[i]);
-		// Backwards, then a jump back into the middle: no state may carry over.
+		// Backwards, then a jump back into the middle: no state may carry over, not
+		// even in the buffers a source keeps from frame to frame.
 		std::vector<int> order;
 		for (int i = n - 1; i >= 0; i -= 7)
 			order.push_back(i);
 		order.push_back(n / 2);
+		SyntheticScene::Buffers buffers;
 		for (const int i : order) {
 			cv::Mat bgr;
 			SceneTruth truth;
-			backward.render(i, bgr, truth);
+			backward.render(i, bgr, truth, buffers);
 			EXPECT_TRUE(identical(bgr, frames[i])) << name << " frame " << i;
 			expect_same_truth(truth, truths[i], i);
 		}

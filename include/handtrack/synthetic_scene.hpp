@@ -6,6 +6,8 @@
 
 #include <opencv2/core.hpp>
 
+#include <array>
+
 #include <string>
 #include <string_view>
 #include <vector>
@@ -58,6 +60,15 @@ public:
 	// Deterministic: the same index always gives the same pixels, in any order, from any
 	// instance. Throws std::out_of_range unless 0 <= index < frame_count().
 	void render(int index, cv::Mat &bgr, SceneTruth &truth) const;
+	// The frame-sized masks a frame is drawn with (the sleeves, the hands, what shows of
+	// the band), kept by a caller that renders frame after frame (the synthetic source):
+	// made afresh, each would be mapped and faulted in again on every frame.
+	struct Buffers {
+		cv::Mat shown, band, cloth, cuff, cover, hidden;
+		std::array<cv::Mat, 2> sleeves, hands;
+	};
+	// render(), the same pixels and truth, drawn in buffers that keep their memory.
+	void render(int index, cv::Mat &bgr, SceneTruth &truth, Buffers &buffers) const;
 	// The pixels of the right hand's wristband that frame index shows (CV_8U, size(), 255
 	// on the band; the parts under the palm or outside the frame excluded). All zero in
 	// every scene but "wristband". Renders the frame to find them, so it is as slow as
@@ -82,7 +93,8 @@ private:
 
 	FramePlan plan(int index) const;
 	// render() and band_mask(): band, when not null, receives the visible band pixels.
-	void draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::Mat *band) const;
+	void draw_frame(int index, cv::Mat &bgr, SceneTruth &truth, cv::Mat *band,
+			Buffers &buffers) const;
 	void render_backgrounds();
 	cv::Point2d to_pixels(cv::Point2d design) const { return origin_ + design * scale_; }
 
