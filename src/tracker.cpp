@@ -561,7 +561,9 @@ struct Tracker::Impl {
 			// Nothing after this reads what learning changes (the databases) unless a
 			// hand is to be started or re-acquired: then it runs now, else it may wait.
 			if (defer_learning && !hands.wants_hand()) {
-				learning_pending = true;
+				// Only a learning frame leaves anything to do (learn_hands'
+				// schedule).
+				learning_pending = r.frame % config.learning.learn_every == 0;
 				pending_frame = r.frame;
 			} else {
 				const auto t0 = Clock::now();
@@ -683,6 +685,10 @@ FrameResult Tracker::process_deferring_learning(const cv::Mat &bgr)
 void Tracker::finish_learning()
 {
 	impl_->finish_learning();
+}
+bool Tracker::learning_pending() const
+{
+	return impl_->learning_pending;
 }
 const TrackerDebug &Tracker::debug() const
 {

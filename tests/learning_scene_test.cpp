@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -206,12 +207,29 @@ TEST_F(LearningScene, LearningAfterTheReportGivesTheSameTracks)
 	// Two frames in turn: learning left to the next call still reads its own frame.
 	cv::Mat frames[2];
 	handtrack::SceneTruth truth;
-	int reacquired = 0;
+	int reacquired = 0, gone_frames = 0;
+	std::array<int, 2> lost_run{0, 0};
 	for (int f = 0; f < scene.frame_count(); ++f) {
 		cv::Mat &bgr = frames[f % 2];
 		scene.render(f, bgr, truth);
 		const handtrack::FrameResult a = plain->process(bgr);
 		const handtrack::FrameResult b = late->process_deferring_learning(bgr);
+		// While a hand is gone (reported lost for lost_after_frames in a row, so no
+		// longer a hypothesis), the frame may start or re-acquire it, reading the
+		// databases: its learning is done first. So it is on a re-acquisition.
+		for (Side s : handtrack::kSides) {
+			int &run = lost_run[size_t(index(s))];
+			run = b.hand(s).state == handtrack::HandState::Lost ? run + 1 : 0;
+			if (run >= config.tracking.lost_after_frames ||
+			    b.hand(s).event == HandEvent::Reacquired) {
+				EXPECT_FALSE(late->learning_pending()) << f;
+				gone_frames += f % 3 == 0;
+			}
+		}
+		// Only learning frames (learn_every = 3) leave learning to do.
+		if (f % 3 != 0) {
+			EXPECT_FALSE(late->learning_pending()) << f;
+		}
 		// Learning frames are every third: this leaves every other one to the next call.
 		if (f % 2 == 0)
 			late->finish_learning();
@@ -224,9 +242,11 @@ TEST_F(LearningScene, LearningAfterTheReportGivesTheSameTracks)
 	late->finish_learning();
 	EXPECT_EQ(late->stats().sift_runs, plain->stats().sift_runs);
 	EXPECT_EQ(plain->stats().deferred_learning, 0);
-	// learn_every = 3: about a third of the 200 frames learn, nearly all after the report.
+	// learn_every = 3: 67 of the 200 frames learn, nearly all after the report.
 	EXPECT_GT(late->stats().deferred_learning, 40);
+	EXPECT_LE(late->stats().deferred_learning, 67);
 	EXPECT_GT(reacquired, 0);
+	EXPECT_GT(gone_frames, 5); // learning frames with a hand gone: learnt in place
 }
 
 TEST_F(LearningScene, TheSameInputGivesTheSameOutput)

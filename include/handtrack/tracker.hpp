@@ -43,7 +43,7 @@ struct TrackerStats {
 	double seconds = 0.0;               // in process()
 	double learning_seconds = 0.0;      // of which in the learning phase (DTL)
 	std::int64_t sift_runs = 0;         // SIFT extractions (DTL)
-	std::int64_t deferred_learning = 0; // frames whose learning finish_learning() did
+	std::int64_t deferred_learning = 0; // learning frames finish_learning() did
 	// Per Stage; the learning phase is counted in Hands and, apart, in learning_seconds.
 	std::array<double, std::size_t(Stage::Count)> stage_seconds{};
 	long face_full_searches = 0, face_local_searches = 0;
@@ -75,6 +75,8 @@ public:
 	// what is left first (reset() drops it): the tracks are process()'s, frame for frame.
 	FrameResult process_deferring_learning(const cv::Mat &bgr);
 	void finish_learning();
+	// True while a learning frame's learning waits for finish_learning().
+	bool learning_pending() const;
 	const TrackerDebug &debug() const;
 	// The clusters of the last frame that survived the filters (debug().labels holds their
 	// labels), at processing size: what the overlay draws. A reference to the tracker's own
