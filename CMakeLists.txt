@@ -129,6 +129,10 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
 	set_source_files_properties(src/simd/mixture_avx2.cpp PROPERTIES COMPILE_OPTIONS
 		"-mavx2;-ffp-contract=off")
 	target_compile_definitions(handtrack PRIVATE HANDTRACK_MIXTURE_SSE2 HANDTRACK_MIXTURE_AVX2)
+	# The factor-2 block mean (src/simd/halve_kernel.hpp): downscale.cpp has the baseline's.
+	target_sources(handtrack PRIVATE src/simd/halve_avx2.cpp)
+	set_source_files_properties(src/simd/halve_avx2.cpp PROPERTIES COMPILE_OPTIONS -mavx2)
+	target_compile_definitions(handtrack PRIVATE HANDTRACK_HALVE_AVX2)
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64|arm)")
 	target_sources(handtrack PRIVATE src/simd/lbp_neon.cpp src/simd/runs_neon.cpp)
 	if(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")

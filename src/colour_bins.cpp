@@ -163,17 +163,30 @@ void reference_row(const std::uint8_t *bgr, std::uint8_t *grey, std::uint16_t *b
 }
 
 // Adds one row of bins to copies interleaved histograms of stride counters;
-// kGatedBin goes to the last counter of each.
+// kGatedBin goes to the last counter of each. With copies, stride is a power of
+// two above every bin, so that bin & (stride - 1) is the bin itself, and
+// kGatedBin's (all ones) the last counter: one AND, not a compare and a select.
 template <int Copies>
 void count_row(const std::uint16_t *bins, int cols, std::int32_t *h, int stride)
 {
 	const int last = stride - 1;
 	int x = 0;
-	for (; x + Copies <= cols; x += Copies)
-		for (int k = 0; k < Copies; ++k)
-			++h[k * stride + std::min<int>(bins[x + k], last)];
+	if constexpr (Copies > 1)
+		for (; x + Copies <= cols; x += Copies)
+			for (int k = 0; k < Copies; ++k)
+				++h[k * stride + (bins[x + k] & last)];
 	for (; x < cols; ++x)
 		++h[std::min<int>(bins[x], last)];
+}
+
+// The counters of one histogram: the bins and kGatedBin's, a power of two with copies.
+int histogram_stride(int bins, int copies)
+{
+	int stride = bins + 1;
+	if (copies > 1)
+		while (stride & (stride - 1))
+			stride += stride & -stride; // up to the next power of two
+	return stride;
 }
 
 void check_back_project(const cv::Mat &bins, std::span<const std::uint8_t> lut, const char *what)
@@ -181,15 +194,39 @@ void check_back_project(const cv::Mat &bins, std::span<const std::uint8_t> lut, 
 	if (bins.type() != CV_16UC1)
 		throw std::invalid_argument(std::string(what) + ": bins must be CV_16UC1, got " +
 					    cv::typeToString(bins.type()));
-	if (lut.size() > kGatedBin)
+	if (lut.size() == kEveryBin) {
+		if (lut.back() != 0)
+			throw std::invalid_argument(std::string(what) +
+						    ": a table of every 16-bit value must give "
+						    "kGatedBin (its last entry) 0");
+	} else if (lut.size() > kGatedBin) {
 		throw std::invalid_argument(std::string(what) + ": a table of " +
 					    std::to_string(lut.size()) +
-					    " entries; bins index at most 65535");
+					    " entries; bins index at most 65535, or a table "
+					    "of all 65536 values");
+	}
 }
 
 void back_project_row(const std::uint16_t *bins, std::span<const std::uint8_t> lut,
 		      std::uint8_t *prob, int cols)
 {
+	if (lut.size() == kEveryBin) {
+		// Every 16-bit value has its entry: no bound to check. Four at a time, so that
+		// the loop's own count and branch are paid once per four look-ups.
+		const std::uint8_t *table = lut.data();
+		int x = 0;
+		for (; x + 4 <= cols; x += 4) {
+			const std::uint8_t p0 = table[bins[x]], p1 = table[bins[x + 1]],
+					   p2 = table[bins[x + 2]], p3 = table[bins[x + 3]];
+			prob[x] = p0;
+			prob[x + 1] = p1;
+			prob[x + 2] = p2;
+			prob[x + 3] = p3;
+		}
+		for (; x < cols; ++x)
+			prob[x] = table[bins[x]];
+		return;
+	}
 	for (int x = 0; x < cols; ++x)
 		prob[x] = bins[x] < lut.size() ? lut[bins[x]] : 0;
 }
@@ -244,7 +281,8 @@ ColourBinner::ColourBinner(const SkinBinning &binning, cv::Size max_size)
 	narrow_grey_.assign(kKernelMinCols, 0);
 	narrow_bins_.assign(kKernelMinCols, 0);
 	copies_ = binning.bin_count() <= kMaxInterleavedBins ? kInterleaved : 1;
-	histograms_.assign(std::size_t(copies_) * (binning.bin_count() + 1), 0);
+	stride_ = histogram_stride(binning.bin_count(), copies_);
+	histograms_.assign(std::size_t(copies_) * std::size_t(stride_), 0);
 }
 
 bool ColourBinner::convert(const cv::Mat &bgr, cv::Mat &grey, cv::Mat &bins,
@@ -264,7 +302,7 @@ bool ColourBinner::convert(const cv::Mat &bgr, cv::Mat &grey, cv::Mat &bins,
 
 	grey.create(bgr.size(), CV_8UC1);
 	bins.create(bgr.size(), CV_16UC1);
-	const int n = binning_.bin_count(), stride = n + 1, cols = bgr.cols;
+	const int n = binning_.bin_count(), stride = stride_, cols = bgr.cols;
 	const SkinBinning &b = binning_;
 	const HsvTables &t = hsv_tables();
 	const ColourRow row = colour_row_for(isa);
@@ -308,7 +346,7 @@ void back_project(const cv::Mat &bins, std::span<const std::uint8_t> lut, cv::Ma
 	check_isa(isa, "back_project");
 	prob.create(bins.size(), CV_8UC1);
 #if defined(HANDTRACK_COLOUR_AVX2)
-	if (isa == Isa::Avx2 && bins.cols >= kAvx2Lanes) {
+	if (isa == Isa::Avx2 && bins.cols >= kAvx2Lanes && lut.size() < kEveryBin) {
 		// v_lut gathers 32-bit entries; the extra last one is what gated
 		// and out-of-range bins are clamped to.
 		thread_local std::vector<std::int32_t> table;

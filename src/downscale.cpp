@@ -2,6 +2,12 @@
 
 #include <opencv2/core/hal/intrin.hpp>
 
+#if CV_SIMD
+#define HANDTRACK_HALVE_NS baseline
+#include "simd/halve_kernel.hpp"
+#undef HANDTRACK_HALVE_NS
+#endif
+
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
@@ -9,6 +15,14 @@
 
 namespace handtrack
 {
+
+#if defined(HANDTRACK_HALVE_AVX2)
+namespace simd
+{
+int halve_row_avx2(const unsigned char *top, const unsigned char *bottom, unsigned char *out,
+		   int cols, int channels); // src/simd/halve_avx2.cpp
+} // namespace simd
+#endif
 
 namespace
 {
@@ -38,61 +52,35 @@ void block_mean(const cv::Mat &src, int fx, int fy, cv::Mat &dst, int begin, int
 	}
 }
 
-#if CV_SIMD
-// Factor 2 with the baseline's universal intrinsics (SSE2, NEON on arm64), exactly the scalar
-// (sum + 2) >> 2: a pixel pair read as one 16-bit lane gives the even pixel in its low byte
-// and the odd one in its high byte, so the pair sums need no shuffle. Returns the first
-// output column left to the scalar loop.
-int halve_row_vector(const uchar *top, const uchar *bottom, uchar *out, int cols, int channels)
+// One row pair's factor-2 vectors for isa (the first column left to the scalar loop):
+// AVX2's kernel where the build and CPU have it, the baseline's (SSE2, NEON on arm64)
+// otherwise, none for Isa::Scalar or where the baseline has no vectors (32-bit ARM).
+int halve_row_vector(const uchar *top, const uchar *bottom, uchar *out, int cols, int channels,
+		     Isa isa)
 {
-	using namespace cv;
-	constexpr int lanes = v_uint8::nlanes; // outputs per channel per step
-	const v_uint16 low = vx_setall_u16(0xff), two = vx_setall_u16(2);
-	// The four pixels of lanes / 2 output values from two vectors of pixel pairs a row.
-	auto half = [&](const v_uint8 &a, const v_uint8 &b) {
-		const v_uint16 p = v_reinterpret_as_u16(a), q = v_reinterpret_as_u16(b);
-		const v_uint16 sum = (p & low) + (p >> 8) + (q & low) + (q >> 8);
-		return (sum + two) >> 2;
-	};
-	auto means = [&](const v_uint8 &a0, const v_uint8 &a1, const v_uint8 &b0,
-			 const v_uint8 &b1) { return v_pack(half(a0, b0), half(a1, b1)); };
-	int x = 0;
-	if (channels == 1) {
-		for (; x <= cols - lanes; x += lanes) {
-			const uchar *t = top + 2 * x, *b = bottom + 2 * x;
-			v_store(out + x, means(vx_load(t), vx_load(t + lanes), vx_load(b),
-					       vx_load(b + lanes)));
-		}
-	} else {
-		for (; x <= cols - lanes; x += lanes) {
-			const uchar *t = top + 6 * x, *b = bottom + 6 * x;
-			v_uint8 tb0, tg0, tr0, tb1, tg1, tr1, bb0, bg0, br0, bb1, bg1, br1;
-			v_load_deinterleave(t, tb0, tg0, tr0);
-			v_load_deinterleave(t + 3 * lanes, tb1, tg1, tr1);
-			v_load_deinterleave(b, bb0, bg0, br0);
-			v_load_deinterleave(b + 3 * lanes, bb1, bg1, br1);
-			v_store_interleave(out + 3 * x, means(tb0, tb1, bb0, bb1),
-					   means(tg0, tg1, bg0, bg1), means(tr0, tr1, br0, br1));
-		}
-	}
-	return x;
-}
+	if (isa == Isa::Scalar)
+		return 0;
+#if defined(HANDTRACK_HALVE_AVX2)
+	if (isa == Isa::Avx2)
+		return simd::halve_row_avx2(top, bottom, out, cols, channels);
 #endif
+#if CV_SIMD
+	return simd::baseline::halve_row(top, bottom, out, cols, channels);
+#else
+	(void)top, (void)bottom, (void)out, (void)cols, (void)channels;
+	return 0;
+#endif
+}
 
 // Factor 2, rows [begin, end): vectors where the build has them, then the scalar loop, halves
 // rounded up as INTER_AREA's own vector path for factor 2 rounds them.
-template <int Channels>
-void halve(const cv::Mat &src, cv::Mat &dst, int begin, int end, bool scalar_only)
+template <int Channels> void halve(const cv::Mat &src, cv::Mat &dst, int begin, int end, Isa isa)
 {
 	const int cols = dst.cols;
 	for (int y = begin; y < end; ++y) {
 		const uchar *top = src.ptr<uchar>(2 * y), *bottom = src.ptr<uchar>(2 * y + 1);
 		uchar *out = dst.ptr<uchar>(y);
-		int x = 0;
-#if CV_SIMD
-		if (!scalar_only)
-			x = halve_row_vector(top, bottom, out, cols, Channels);
-#endif
+		int x = halve_row_vector(top, bottom, out, cols, Channels, isa);
 		for (; x < cols; ++x)
 			for (int c = 0; c < Channels; ++c) {
 				const int i = 2 * x * Channels + c;
@@ -109,8 +97,8 @@ void area_block_mean(const cv::Mat &src, int fx, int fy, cv::Mat &dst)
 {
 	const bool colour = src.channels() == 3;
 	if (fx == 2 && fy == 2)
-		colour ? halve<3>(src, dst, 0, dst.rows, false)
-		       : halve<1>(src, dst, 0, dst.rows, false);
+		colour ? halve<3>(src, dst, 0, dst.rows, best_isa())
+		       : halve<1>(src, dst, 0, dst.rows, best_isa());
 	else
 		colour ? block_mean<3>(src, fx, fy, dst, 0, dst.rows)
 		       : block_mean<1>(src, fx, fy, dst, 0, dst.rows);
@@ -118,7 +106,7 @@ void area_block_mean(const cv::Mat &src, int fx, int fy, cv::Mat &dst)
 
 } // namespace
 
-bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool, bool scalar_only)
+bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool, Isa isa)
 {
 	if ((src.type() != CV_8UC1 && src.type() != CV_8UC3) || factor < 1 || factor > 64 ||
 	    src.cols < factor || src.rows < factor || src.cols % factor || src.rows % factor)
@@ -127,8 +115,8 @@ bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool,
 	const bool colour = src.channels() == 3;
 	auto body = [&](int, int begin, int end) {
 		if (factor == 2)
-			colour ? halve<3>(src, dst, begin, end, scalar_only)
-			       : halve<1>(src, dst, begin, end, scalar_only);
+			colour ? halve<3>(src, dst, begin, end, isa)
+			       : halve<1>(src, dst, begin, end, isa);
 		else
 			colour ? block_mean<3>(src, factor, factor, dst, begin, end)
 			       : block_mean<1>(src, factor, factor, dst, begin, end);
@@ -166,6 +154,9 @@ void AreaResize::reserve(cv::Size max_src, cv::Size max_dst, int channels)
 	// Shrinking: at most two entries per source index plus one per destination index.
 	x_.resize(3 * src_w + 2);
 	y_.resize(3 * src_h + 2);
+	tap_from_.resize(x_.size());
+	tap_alpha_.resize(x_.size());
+	tap_end_.resize(src_w);
 	row_.resize(src_w * cn);
 	sum_.resize(src_w * cn);
 	column_.resize(dst_w);
@@ -198,12 +189,40 @@ int AreaResize::weights(int src_size, int dst_size, double scale, Weight *out)
 	return k;
 }
 
+template <int Channels> void AreaResize::shrink_row(const uchar *in, int width, float *row) const
+{
+	// A destination's taps are consecutive, in source order: its sum is 0 plus their
+	// products in that order, as adding each into the row would give, but kept in registers.
+	const int *from = tap_from_.data(), *end = tap_end_.data();
+	const float *alpha = tap_alpha_.data();
+	int k = 0;
+	for (int d = 0; d < width; ++d) {
+		float acc[Channels] = {};
+		for (const int e = end[d]; k < e; ++k) {
+			const uchar *p = in + from[k];
+			for (int c = 0; c < Channels; ++c)
+				acc[c] += p[c] * alpha[k];
+		}
+		for (int c = 0; c < Channels; ++c)
+			row[d * Channels + c] = acc[c];
+	}
+}
+
 void AreaResize::shrink(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y)
 {
 	const int cn = src.channels();
 	const int nx = weights(src.cols, dst.cols, scale_x, x_.data());
 	const int ny = weights(src.rows, dst.rows, scale_y, y_.data());
 	const int cols = dst.cols * cn;
+	// The horizontal taps as the row loop reads them: source offsets, weights, and where
+	// each destination's run ends (every destination index has one, possibly empty).
+	for (int k = 0, d = 0; d < dst.cols; ++d) {
+		for (; k < nx && x_[size_t(k)].to == d; ++k) {
+			tap_from_[size_t(k)] = x_[size_t(k)].from * cn;
+			tap_alpha_[size_t(k)] = x_[size_t(k)].alpha;
+		}
+		tap_end_[size_t(d)] = k;
+	}
 	float *row = row_.data(), *sum = sum_.data();
 	std::fill(sum, sum + cols, 0.0f);
 	int current = y_[0].to;
@@ -217,12 +236,10 @@ void AreaResize::shrink(const cv::Mat &src, cv::Mat &dst, double scale_x, double
 	for (int j = 0; j < ny; ++j) {
 		const Weight &w = y_[size_t(j)];
 		const uchar *in = src.ptr<uchar>(w.from);
-		std::fill(row, row + cols, 0.0f);
-		for (int k = 0; k < nx; ++k) {
-			const Weight &v = x_[size_t(k)];
-			for (int c = 0; c < cn; ++c)
-				row[v.to * cn + c] += in[v.from * cn + c] * v.alpha;
-		}
+		if (cn == 1)
+			shrink_row<1>(in, dst.cols, row);
+		else
+			shrink_row<3>(in, dst.cols, row);
 		const float beta = w.alpha;
 		if (w.to != current) {
 			flush(current, beta, row);

@@ -13,6 +13,8 @@ namespace handtrack
 
 SkinModel::SkinModel(const SkinConfig &config, Kernels kernels) : config_(config), kernels_(kernels)
 {
+	// Both kernels' segment_bins() read it.
+	every_bin_.assign(kEveryBin, 0);
 	if (kernels_ != Kernels::Fast)
 		return;
 	const int rows = config_.hue_bins, cols = config_.sat_bins;
@@ -31,6 +33,7 @@ SkinModel::SkinModel(const SkinConfig &config, Kernels kernels) : config_(config
 		pad_ = std::max(1, int(std::ceil(3 * sigma)));
 		padded_.create(rows + 2 * pad_, cols, CV_32F);
 		filtered_.create(rows + 2 * pad_, cols, CV_32F);
+		wide_row_.resize(size_t(cols + 2 * (ksize / 2)));
 	}
 }
 
@@ -78,31 +81,39 @@ void SkinModel::blur_histogram(cv::Mat &hist)
 		return;
 	}
 	const int rows = hist.rows, cols = hist.cols, prows = rows + 2 * pad_;
-	const int radius = int(gaussian_.size()) / 2;
+	const int taps = int(gaussian_.size()), radius = taps / 2;
+	const float *g = gaussian_.data();
 	for (int r = 0; r < prows; ++r) {
 		const int src = ((r - pad_) % rows + rows) % rows;
 		std::copy_n(hist.ptr<float>(src), cols, padded_.ptr<float>(r));
 	}
+	// Each output is 0 plus the taps' products in tap order, as a scalar loop over the taps
+	// would add them, so the lanes' sums are that loop's to the bit; the loops run tap by
+	// tap over whole rows (which the compiler vectorises), the border replicated once into
+	// a wider row instead of clamped per tap.
+	float *wide = wide_row_.data();
 	for (int r = 0; r < prows; ++r) {
 		const float *in = padded_.ptr<float>(r);
+		std::fill_n(wide, radius, in[0]);
+		std::copy_n(in, cols, wide + radius);
+		std::fill_n(wide + radius + cols, radius, in[cols - 1]);
 		float *out = filtered_.ptr<float>(r);
-		for (int c = 0; c < cols; ++c) {
-			float acc = 0.0f;
-			for (int j = 0; j < int(gaussian_.size()); ++j)
-				acc += gaussian_[size_t(j)] *
-				       in[std::clamp(c + j - radius, 0, cols - 1)];
-			out[c] = acc;
+		std::fill_n(out, cols, 0.0f);
+		for (int j = 0; j < taps; ++j) {
+			const float k = g[j], *w = wide + j;
+			for (int c = 0; c < cols; ++c)
+				out[c] += k * w[c];
 		}
 	}
 	for (int r = 0; r < rows; ++r) {
 		float *out = hist.ptr<float>(r);
-		for (int c = 0; c < cols; ++c) {
-			float acc = 0.0f;
-			for (int i = 0; i < int(gaussian_.size()); ++i)
-				acc += gaussian_[size_t(i)] *
-				       filtered_.at<float>(
-					       std::clamp(r + pad_ + i - radius, 0, prows - 1), c);
-			out[c] = acc;
+		std::fill_n(out, cols, 0.0f);
+		for (int i = 0; i < taps; ++i) {
+			const float k = g[i];
+			const float *in = filtered_.ptr<float>(
+				std::clamp(r + pad_ + i - radius, 0, prows - 1));
+			for (int c = 0; c < cols; ++c)
+				out[c] += k * in[c];
 		}
 	}
 }
@@ -233,6 +244,7 @@ void SkinModel::rebuild()
 {
 	if (kernels_ == Kernels::Fast) {
 		rebuild_in_place();
+		copy_table();
 		return;
 	}
 	cv::Mat p;
@@ -249,6 +261,13 @@ void SkinModel::rebuild()
 	// tutorial does; the minimum of a histogram with empty bins is 0.
 	hist_ = maxv > 0 ? p * (255.0 / maxv) : p;
 	hist_.convertTo(lut_, CV_8U); // rounds like cv::calcBackProject does
+	copy_table();
+}
+
+void SkinModel::copy_table()
+{
+	// lut_ is continuous (made so, or by convertTo); the entries past it stay 0.
+	std::copy_n(lut_.ptr<uchar>(), lut_.total(), every_bin_.begin());
 }
 
 // rebuild()'s arithmetic in loops over the buffers the constructor made.
@@ -311,7 +330,13 @@ void SkinModel::segment_bins(const cv::Mat &bins, cv::Mat &prob, cv::Mat &mask) 
 		fill_mask(mask, 0);
 		return;
 	}
-	back_project(bins, std::span<const std::uint8_t>(lut_.ptr<uchar>(), lut_.total()), prob);
+	// AVX2 gathers from the bins' table; elsewhere the table of every value is looked up.
+	const Isa isa = best_isa();
+	back_project(bins,
+		     isa == Isa::Avx2
+			     ? std::span<const std::uint8_t>(lut_.ptr<uchar>(), lut_.total())
+			     : std::span<const std::uint8_t>(every_bin_),
+		     prob, isa);
 	cv::threshold(prob, mask, config_.threshold, 255, cv::THRESH_BINARY);
 	blur_and_threshold(prob, mask);
 }

@@ -601,11 +601,14 @@ cv::Mat plain_back_projection(const cv::Mat &bins, const std::vector<std::uint8_
 
 TEST_P(ColourKernel, BackProjectIsTheTableOfEachBin)
 {
-	for (const int n : {1, 30 * 32, 180 * 256}) {
+	// 1 << 16: a table of every 16-bit value, looked up without the bound.
+	for (const int n : {1, 30 * 32, 180 * 256, 1 << 16}) {
 		std::vector<std::uint8_t> lut(n);
 		cv::RNG rng(n);
 		for (std::uint8_t &v : lut)
 			v = static_cast<std::uint8_t>(rng.uniform(1, 256)); // 0 only for gated
+		if (n == 1 << 16)
+			lut.back() = 0; // kGatedBin's entry
 		std::uint64_t seed = 3;
 		for (int cols : {1, 7, 33, 64, 321, 640})
 			for (int rows : {1, 5}) {
@@ -650,8 +653,12 @@ TEST_P(ColourKernel, BackProjectOfBinsPastTheTableIsZero)
 		ASSERT_EQ(int(prob.at<std::uint8_t>(i / 97, i % 97)), b < 10 ? lut[b] : 0)
 			<< "bin " << b << " at " << i;
 	}
-	const std::vector<std::uint8_t> too_big(65536, 1);
+	const std::vector<std::uint8_t> too_big(65537, 1);
 	EXPECT_THROW(handtrack::back_project(bins, too_big, prob, isa_), std::invalid_argument);
+	// A table of every value must map kGatedBin to 0.
+	const std::vector<std::uint8_t> gated_not_zero(65536, 1);
+	EXPECT_THROW(handtrack::back_project(bins, gated_not_zero, prob, isa_),
+		     std::invalid_argument);
 }
 
 TEST_P(ColourKernel, ConvertThenBackProjectIsSkinModelsLookup)

@@ -67,12 +67,17 @@ TEST(Downscale, VectorHalvingIsTheScalarLoopsBytes)
 			parent.row(2).setTo(cv::Scalar::all(255));
 			parent.row(3).setTo(cv::Scalar::all(255));
 			const cv::Mat img = parent(cv::Rect(3, 0, cols, 8));
-			cv::Mat vector, scalar;
-			ASSERT_TRUE(area_downscale(img, 2, vector));
-			ASSERT_TRUE(area_downscale(img, 2, scalar, nullptr, true));
-			ASSERT_EQ(cv::norm(vector, scalar, cv::NORM_INF), 0)
-				<< cols << " type " << type;
-			EXPECT_EQ(vector.at<uchar>(1, 0), 255);
+			cv::Mat scalar;
+			ASSERT_TRUE(area_downscale(img, 2, scalar, nullptr, Isa::Scalar));
+			for (Isa isa : {Isa::Sse2, Isa::Avx2, Isa::Neon}) {
+				if (!isa_available(isa))
+					continue;
+				cv::Mat vector;
+				ASSERT_TRUE(area_downscale(img, 2, vector, nullptr, isa));
+				ASSERT_EQ(cv::norm(vector, scalar, cv::NORM_INF), 0)
+					<< cols << " type " << type << " " << to_string(isa);
+				EXPECT_EQ(vector.at<uchar>(1, 0), 255);
+			}
 			++compared;
 		}
 	EXPECT_EQ(compared, 200);
@@ -97,7 +102,7 @@ TEST(Downscale, EqualsOpenCvsAreaResizeOnRealFrames)
 				ASSERT_TRUE(area_downscale(img, k, banded, &pool));
 				EXPECT_EQ(cv::norm(ours, banded, cv::NORM_INF), 0);
 				cv::Mat scalar;
-				ASSERT_TRUE(area_downscale(img, k, scalar, nullptr, true));
+				ASSERT_TRUE(area_downscale(img, k, scalar, nullptr, Isa::Scalar));
 				EXPECT_EQ(cv::norm(ours, scalar, cv::NORM_INF), 0);
 				cv::resize(img, theirs, cv::Size(img.cols / k, img.rows / k), 0, 0,
 					   cv::INTER_AREA);

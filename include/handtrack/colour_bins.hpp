@@ -58,6 +58,7 @@ struct SkinBinning {
 
 // The bin of a gated pixel, above every real one (at most 180 * 256 - 1).
 constexpr std::uint16_t kGatedBin = 0xffff;
+constexpr std::size_t kEveryBin = std::size_t(1) << 16;
 
 class ColourBinner
 {
@@ -80,9 +81,10 @@ private:
 	// A row narrower than a kernel step, padded to one.
 	std::vector<std::uint8_t> narrow_bgr_, narrow_grey_;
 	std::vector<std::uint16_t> narrow_bins_;
-	// copies_ interleaved histograms of bin_count() + 1 counters each (the
-	// last takes the gated pixels, so counting needs no branch).
+	// copies_ interleaved histograms of stride_ counters each (the last takes
+	// the gated pixels, so counting needs no branch).
 	int copies_ = 1;
+	int stride_ = 1; // counters per copy: bin_count() + 1, a power of two with copies
 	std::vector<std::int32_t> histograms_;
 };
 
@@ -90,6 +92,9 @@ private:
 // (kGatedBin among them). lut: one probability per bin, row-major as counts
 // (SkinModel's hue_bins x sat_bins table). The AVX2 kernel gathers from a
 // widened copy of lut, kept per thread (allocated when a larger one is needed).
+// A lut of kEveryBin entries (one per 16-bit value, the last, kGatedBin's, 0) is
+// looked up directly, without the bound check, on every ISA (too large to widen
+// per call; SkinModel passes it where there is no gather).
 void back_project(const cv::Mat &bins, std::span<const std::uint8_t> lut, cv::Mat &prob,
 		  Isa isa = best_isa());
 // The same with a bare table that must hold an entry for every bin in bins

@@ -4,6 +4,7 @@
 // call. tests/downscale_test.cpp compares the two on real frames.
 #pragma once
 
+#include "handtrack/lbp.hpp" // Isa
 #include "handtrack/row_pool.hpp"
 
 #include <opencv2/core.hpp>
@@ -15,10 +16,11 @@ namespace handtrack
 
 // src: CV_8UC1 or CV_8UC3, its width and height multiples of factor (1 to 64). dst is
 // made (src.cols / factor) x (src.rows / factor); pool, when given, runs bands of its rows.
-// Returns false, touching nothing, otherwise. Factor 2 runs on vectors where the build has
-// them (SSE2, NEON on arm64); scalar_only takes the scalar loop, the tests' oracle for them.
+// Returns false, touching nothing, otherwise. Factor 2 runs on isa's vectors: AVX2's, or the
+// baseline's (SSE2, NEON on arm64) for any other but Isa::Scalar, which takes the scalar
+// loop, the tests' oracle for them (as does 32-bit ARM, whose baseline has no vectors).
 bool area_downscale(const cv::Mat &src, int factor, cv::Mat &dst, RowPool *pool = nullptr,
-		    bool scalar_only = false);
+		    Isa isa = best_isa());
 
 // The whole factor that maps width from onto width to, with the height following
 // (as the tracker's processing_width does), or 0 when there is none.
@@ -58,6 +60,8 @@ private:
 	// OpenCV's tables for one axis when shrinking; the number of entries.
 	static int weights(int src_size, int dst_size, double scale, Weight *out);
 	void shrink(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y);
+	// One source row through shrink()'s horizontal pass (the taps in tap_*).
+	template <int Channels> void shrink_row(const uchar *in, int width, float *row) const;
 	// inv_x, inv_y: the scales as given (or as the sizes make them); scale_x, scale_y their
 	// inverses, both as OpenCV uses them.
 	void enlarge(const cv::Mat &src, cv::Mat &dst, double scale_x, double scale_y, double inv_x,
@@ -69,6 +73,9 @@ private:
 	cv::Size max_src_, max_dst_;
 	int channels_ = 1;
 	std::vector<Weight> x_, y_;
+	// shrink(): x_ as its row loop reads it, per tap and per destination column.
+	std::vector<int> tap_from_, tap_end_;
+	std::vector<float> tap_alpha_;
 	std::vector<float> row_, sum_;
 	// enlarge(): per output column its source column and two weights, per output row the
 	// same, and the horizontal pass of the two source rows in use.

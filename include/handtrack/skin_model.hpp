@@ -61,6 +61,7 @@ private:
 	// Fast kernels' scratch: the hue-wrapped histogram, its row-filtered copy, the ratio.
 	cv::Mat padded_, filtered_, ratio_;
 	std::vector<float> gaussian_; // the kernel cv::GaussianBlur would use for the sigma
+	std::vector<float> wide_row_; // a padded row with its border replicated, for the blur
 	int pad_ = 0;
 
 	SkinConfig config_;
@@ -69,6 +70,10 @@ private:
 	cv::Mat face_hist_;  // normalised to sum 1
 	cv::Mat frame_hist_; // normalised to sum 1
 	cv::Mat lut_;        // hue_bins x sat_bins, CV_8U: the final probability per bin
+	// lut_ for every 16-bit value a bin may hold (0 past its entries, kGatedBin's among
+	// them), so that the back-projection looks each bin up without a bound check.
+	std::vector<std::uint8_t> every_bin_;
+	void copy_table(); // lut_ into every_bin_, after each rebuild
 	bool have_frame_ = false;
 	void rebuild();
 	bool ready_ = false;

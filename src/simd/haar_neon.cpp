@@ -140,8 +140,10 @@ std::size_t haar_stage_neon(const std::int32_t *sum, const int *offset, int step
 					for (int k = 0; k < 8; ++k)
 						taken[i][k] = w[k][c];
 				}
+				// One two-register load per corner: its address is one add.
 				auto corner = [&](int i) {
-					return Eight{vld1q_s32(taken[i]), vld1q_s32(taken[i] + 4)};
+					const int32x4x2_t v = vld1q_s32_x2(taken[i]);
+					return Eight{v.val[0], v.val[1]};
 				};
 				bits = stage_group(
 					[&](const HaarCascade::Node &n, int k) {

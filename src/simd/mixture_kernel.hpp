@@ -137,18 +137,38 @@ inline v_float32 shadows(float *base, const v_float32 &b, const v_float32 &g, co
 	return yes;
 }
 
+// A row's parameters in every lane, made once per row: the model's stores could alias the
+// row's fields as far as the compiler knows, so taken from it they would be loaded and
+// broadcast again for every vector.
+struct Broadcast {
+	v_float32 alpha, keep, prune, unprune, tb, tg, ratio, var_min, var_max;
+	// A learning rate of 0, and every variance a mode can hold within the clamp.
+	bool still;
+	explicit Broadcast(const MixtureRow &a)
+	    : alpha(cv::vx_setall_f32(a.alpha)), keep(cv::vx_setall_f32(a.keep)),
+	      prune(cv::vx_setall_f32(a.prune)), unprune(cv::vx_setall_f32(-a.prune)),
+	      tb(cv::vx_setall_f32(a.tb)), tg(cv::vx_setall_f32(a.tg)),
+	      ratio(cv::vx_setall_f32(a.ratio)), var_min(cv::vx_setall_f32(a.var_min)),
+	      var_max(cv::vx_setall_f32(a.var_max)),
+	      still(a.alpha == 0.f && a.var_min <= a.var_init && a.var_init <= a.var_max)
+	{
+	}
+};
+
 // The pixels of one vector: bgr their interleaved colours, base the first of their lanes
-// in the group.
-inline void pixels(const MixtureRow &a, float *base, const float *bgr, std::uint8_t *used,
-		   std::uint8_t *mask)
+// in the group. Inlined into the row loop, so that the broadcasts stay in registers.
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+inline void
+pixels(const MixtureRow &a, const Broadcast &row, float *base, const float *bgr, std::uint8_t *used,
+       std::uint8_t *mask)
 {
 	const v_float32 zero = cv::vx_setzero_f32();
-	const v_float32 alpha = cv::vx_setall_f32(a.alpha), keep = cv::vx_setall_f32(a.keep),
-			prune = cv::vx_setall_f32(a.prune), unprune = cv::vx_setall_f32(-a.prune);
-	const v_float32 tb = cv::vx_setall_f32(a.tb), tg = cv::vx_setall_f32(a.tg),
-			ratio = cv::vx_setall_f32(a.ratio);
-	const v_float32 var_min = cv::vx_setall_f32(a.var_min),
-			var_max = cv::vx_setall_f32(a.var_max);
+	const v_float32 alpha = row.alpha, keep = row.keep, prune = row.prune,
+			unprune = row.unprune;
+	const v_float32 tb = row.tb, tg = row.tg, ratio = row.ratio;
+	const v_float32 var_min = row.var_min, var_max = row.var_max;
 	v_float32 b, g, r;
 	cv::v_load_deinterleave(bgr, b, g, r);
 	v_int32 modes = cv::v_reinterpret_as_s32(cv::vx_load_expand_q(used));
@@ -174,14 +194,27 @@ inline void pixels(const MixtureRow &a, float *base, const float *bgr, std::uint
 			if (cv::v_check_any(fit)) {
 				fits = fits | fit;
 				weight = cv::v_select(fit, weight + alpha, weight);
-				const v_float32 step = alpha / weight;
-				store(base, m, kMeanB, cv::v_select(fit, mb - step * db, mb));
-				store(base, m, kMeanG, cv::v_select(fit, mg - step * dg, mg));
-				store(base, m, kMeanR, cv::v_select(fit, mr - step * dr, mr));
-				v_float32 v = var + step * (dist2 - var);
-				v = cv::v_select(v < var_min, var_min, v);
-				v = cv::v_select(var_max < v, var_max, v);
-				store(base, m, kVariance, cv::v_select(fit, v, var));
+				// Between updates (learning rate 0) a fitted mode of positive
+				// weight moves by step = 0 / weight = +0 times finite distances:
+				// its means and variance would be stored back as they are (no
+				// mean is -0, which minus +0 would not give back: none is set to
+				// -0, nor can a subtraction or a fused multiply-subtract round to
+				// it; the variance was clamped when stored, or born as var_init,
+				// which still checks is within the clamp). Only a weight of 0
+				// makes the step NaN.
+				if (!row.still || cv::v_check_any(and_not(fit, weight > zero))) {
+					const v_float32 step = alpha / weight;
+					store(base, m, kMeanB,
+					      cv::v_select(fit, mb - step * db, mb));
+					store(base, m, kMeanG,
+					      cv::v_select(fit, mg - step * dg, mg));
+					store(base, m, kMeanR,
+					      cv::v_select(fit, mr - step * dr, mr));
+					v_float32 v = var + step * (dist2 - var);
+					v = cv::v_select(v < var_min, var_min, v);
+					v = cv::v_select(var_max < v, var_max, v);
+					store(base, m, kVariance, cv::v_select(fit, v, var));
+				}
 			}
 		}
 		const v_float32 pruned = active & (weight < unprune);
@@ -189,10 +222,14 @@ inline void pixels(const MixtureRow &a, float *base, const float *bgr, std::uint
 		modes = modes + as_int(pruned); // a true lane is -1
 		store(base, m, kWeight, cv::v_select(active, kept, old));
 		total = cv::v_select(active, total + kept, total);
-		// The fitted mode moves up past the modes whose weight is not above its own.
+		// The fitted mode moves up past the modes whose weight is not above its own; a
+		// swap no lane takes is not made (the fitted mode is most often the first, or
+		// stays where it is).
 		v_float32 rising = fit;
-		for (int i = m; i > 0 && cv::v_check_any(rising); --i) {
+		for (int i = m; i > 0; --i) {
 			rising = and_not(rising, weight < load(base, i - 1, kWeight));
+			if (!cv::v_check_any(rising))
+				break;
 			swap_down(base, i, rising);
 		}
 	}
@@ -241,7 +278,9 @@ inline void pixels(const MixtureRow &a, float *base, const float *bgr, std::uint
 				and_not(lost & as_mask(cv::vx_setall_s32(i) <= place), stopped);
 			const v_float32 stop = moving & (alpha < load(base, i - 1, kWeight));
 			stopped = stopped | stop;
-			swap_down(base, i, and_not(moving, stop));
+			const v_float32 swap = and_not(moving, stop);
+			if (cv::v_check_any(swap))
+				swap_down(base, i, swap);
 		}
 	}
 	v_float32 shadow = zero;
@@ -265,11 +304,12 @@ inline int mixture_row(const MixtureRow &a)
 {
 	const int groups = a.cols / kMixtureGroup;
 	const int stride = a.mixtures * kMixtureFields * kMixtureGroup;
+	const Broadcast row(a);
 	for (int grp = 0; grp < groups; ++grp) {
 		float *model = a.model + std::ptrdiff_t(grp) * stride;
 		const int x0 = grp * kMixtureGroup;
 		for (int l = 0; l < kMixtureGroup; l += kLanes)
-			pixels(a, model + l, a.bgr + 3 * (x0 + l), a.used + x0 + l,
+			pixels(a, row, model + l, a.bgr + 3 * (x0 + l), a.used + x0 + l,
 			       a.mask + x0 + l);
 	}
 	cv::vx_cleanup();
