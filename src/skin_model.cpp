@@ -150,6 +150,10 @@ bool SkinModel::disc_mask(cv::Size frame, const cv::Rect &face_box)
 	disc_.create(frame, CV_8U);
 	fill_mask(disc_, 0);
 	cv::circle(disc_, centre, radius, cv::Scalar(255), cv::FILLED);
+	// A pixel wider each way than cv::circle draws.
+	disc_box_ = cv::Rect(centre.x - radius - 1, centre.y - radius - 1, 2 * radius + 3,
+			     2 * radius + 3) &
+		    cv::Rect(0, 0, frame.width, frame.height);
 	return true;
 }
 
@@ -168,10 +172,13 @@ bool SkinModel::learn_bins(const cv::Mat &bins, const cv::Rect &face_box)
 	sample_.create(config_.hue_bins, config_.sat_bins, CV_32F);
 	std::fill_n(sample_.ptr<float>(), sample_.total(), 0.0f);
 	float *h = sample_.ptr<float>();
-	for (int y = 0; y < bins.rows; ++y) {
+	// Only the disc's square can hold it: the same pixels in the same order as a scan of
+	// the whole frame.
+	const cv::Rect &square = disc_box_;
+	for (int y = square.y; y < square.y + square.height; ++y) {
 		const std::uint16_t *b = bins.ptr<std::uint16_t>(y);
 		const uchar *m = disc_.ptr<uchar>(y);
-		for (int x = 0; x < bins.cols; ++x)
+		for (int x = square.x; x < square.x + square.width; ++x)
 			if (m[x] && b[x] != kGatedBin)
 				h[b[x]] += 1.0f;
 	}

@@ -58,6 +58,7 @@ private:
 	void normalise_sum(cv::Mat &hist) const;
 	void rebuild_in_place();
 	cv::Mat disc_, sample_; // scratch: the sampling disc, a histogram being built
+	cv::Rect disc_box_;     // a square of disc_ holding every pixel of the disc
 	// Fast kernels' scratch: the hue-wrapped histogram, its row-filtered copy, the ratio.
 	cv::Mat padded_, filtered_, ratio_;
 	std::vector<float> gaussian_; // the kernel cv::GaussianBlur would use for the sigma
