@@ -328,7 +328,7 @@ void SkinModel::segment(const cv::Mat &hsv, cv::Mat &prob, cv::Mat &mask) const
 	blur_and_threshold(prob, mask);
 }
 
-void SkinModel::segment_bins(const cv::Mat &bins, cv::Mat &prob, cv::Mat &mask) const
+void SkinModel::segment_bins(const cv::Mat &bins, cv::Mat &prob, cv::Mat &mask, Isa isa) const
 {
 	prob.create(bins.size(), CV_8U);
 	mask.create(bins.size(), CV_8U);
@@ -337,8 +337,6 @@ void SkinModel::segment_bins(const cv::Mat &bins, cv::Mat &prob, cv::Mat &mask) 
 		fill_mask(mask, 0);
 		return;
 	}
-	// AVX2 gathers from the bins' table; elsewhere the table of every value is looked up.
-	const Isa isa = best_isa();
 	back_project(bins,
 		     isa == Isa::Avx2
 			     ? std::span<const std::uint8_t>(lut_.ptr<uchar>(), lut_.total())

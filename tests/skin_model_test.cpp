@@ -312,11 +312,20 @@ TEST(SkinModelTest, FastHistogramArithmeticAgreesWithTheReference)
 			return;
 		EXPECT_LE(cv::norm(fast.histogram(), reference.histogram(), cv::NORM_INF), 1e-3)
 			<< clip << " frame " << index;
-		cv::Mat fp, fm, rp, rm;
-		fast.segment_bins(bins, fp, fm);
-		reference.segment_bins(bins, rp, rm);
-		EXPECT_EQ(cv::norm(fp, rp, cv::NORM_INF), 0) << clip << " frame " << index;
-		EXPECT_EQ(cv::norm(fm, rm, cv::NORM_INF), 0) << clip << " frame " << index;
+		cv::Mat rp, rm;
+		reference.segment_bins(bins, rp, rm, handtrack::Isa::Scalar);
+		// Every ISA's back-projection, through either of the model's tables.
+		for (handtrack::Isa isa : {handtrack::Isa::Scalar, handtrack::Isa::Sse2,
+					   handtrack::Isa::Avx2, handtrack::Isa::Neon}) {
+			if (!handtrack::isa_available(isa))
+				continue;
+			cv::Mat fp, fm;
+			fast.segment_bins(bins, fp, fm, isa);
+			EXPECT_EQ(cv::norm(fp, rp, cv::NORM_INF), 0)
+				<< clip << " frame " << index << " " << handtrack::to_string(isa);
+			EXPECT_EQ(cv::norm(fm, rm, cv::NORM_INF), 0)
+				<< clip << " frame " << index << " " << handtrack::to_string(isa);
+		}
 		++frames;
 	});
 	if (frames == 0)

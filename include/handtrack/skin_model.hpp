@@ -4,6 +4,7 @@
 #pragma once
 
 #include "handtrack/config.hpp"
+#include "handtrack/lbp.hpp" // Isa
 
 #include <opencv2/core.hpp>
 
@@ -40,7 +41,10 @@ public:
 	// colour bins and their counts (colour_bins.hpp) instead of its HSV image.
 	bool learn_bins(const cv::Mat &bins, const cv::Rect &face);
 	void observe_counts(std::span<const std::int32_t> counts);
-	void segment_bins(const cv::Mat &bins, cv::Mat &prob, cv::Mat &mask) const;
+	// isa: the back-projection's (AVX2 gathers from the bins' table, the others read the
+	// table of every 16-bit value); the same pixels on each.
+	void segment_bins(const cv::Mat &bins, cv::Mat &prob, cv::Mat &mask,
+			  Isa isa = best_isa()) const;
 
 	// The normalised histogram (CV_32F, hue_bins x sat_bins, max 255).
 	const cv::Mat &histogram() const { return hist_; }
